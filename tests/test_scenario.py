@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from pih_drake.config import ConfigError
+from pih_drake.scenario import load_scenario
+
+
+def test_default_scenario_loads_with_design_numbers():
+    s = load_scenario()
+    assert s.pipe.radius_m == 0.006 and s.fitting.bore_radius_m == 0.0064
+    assert s.clearance_m == pytest.approx(0.0004)
+
+
+def test_hole_frame_axes_follow_the_design():
+    X_WH = load_scenario().poses.X_WH.matrix()
+    R = X_WH[:3, :3]
+    np.testing.assert_allclose(R[:, 0], [0, 0, 1], atol=1e-12)  # x_H is world up
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "s.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_unknown_key_is_a_one_line_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"pipe.radius is not a known key") as e:
+        load_scenario(_write(tmp_path, "pipe: {radius: 0.006}\n"))
+    assert "\n" not in str(e.value)
+
+
+def test_negative_clearance_is_rejected(tmp_path):
+    with pytest.raises(ConfigError, match="clearance"):
+        load_scenario(_write(tmp_path, "fitting: {bore_radius_m: 0.005}\n"))
+
+
+def test_wrong_type_names_the_field(tmp_path):
+    with pytest.raises(ConfigError, match=r"pipe.length_m must be a number"):
+        load_scenario(_write(tmp_path, "pipe: {length_m: long}\n"))
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        load_scenario(tmp_path / "nope.yaml")
