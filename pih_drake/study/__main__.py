@@ -1,0 +1,410 @@
+"""``python -m pih_drake.study <command>``: run studies, resume them, report, replay, export.
+
+Commands (``--help`` on each for its options)::
+
+    learn      the paper's online learning (default config: studies/paper.yaml)
+    naive      naive sampling: every grid point (or a subset) N times
+    resample   re-simulate a finished run's best separated candidates N times each
+    bandwidth  cross-validated KDE bandwidth from uniform samples, written into a config
+    replay     Meshcat HTML replay of a parameter set, or of a run's best and bad points
+    export     trajectory files of a parameter set or of a run's choice, for the robot
+    report     (re)build a run's report.md, figures and tables from its files
+
+Exit codes: 0 done, 1 failed while running, 2 bad command line or config (one line naming
+the field; nothing written), 130 interrupted (the run directory can be resumed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from pathlib import Path
+
+from pih_drake.config import ConfigError
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class UsageError(Exception):
+    """Bad command line: exit code 2 with a one-line message."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage block
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+# --- options -----------------------------------------------------------------------------
+#: CLI flag -> dotted config field it overrides.
+OVERRIDES = {
+    "seed": "seed",
+    "iterations": "iterations",
+    "workers": "execution.workers",
+    "executor": "execution.executor",
+    "scheduler": "execution.scheduler",
+    "representation": "learner.representation",
+    "batch_size": "learner.batch_size",
+    "simulator": "simulator.backend",
+    "out": "output.run_dir",
+    "repeats": None,  # command specific
+}
+#: Options that may change when resuming (they do not change the results).
+RESUMABLE = {"workers", "executor", "scheduler", "iterations"}
+
+
+def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
+    p.add_argument("--config", metavar="FILE", help="study YAML (default: studies/paper.yaml)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    p.add_argument("--seed", type=int, metavar="S", help="study seed")
+    if learn:
+        p.add_argument("--iterations", type=int, metavar="N", help="simulations to learn from")
+        p.add_argument("--representation", choices=("kde", "wilson", "naive"))
+        p.add_argument("--batch-size", type=int, metavar="N", help="points per learner round")
+    _add_exec_options(p)
+    p.add_argument("--simulator", choices=("drake", "surrogate"), help="simulator backend")
+    p.add_argument("--out", metavar="DIR", help="run directory to create (default runs/...)")
+
+
+def _add_exec_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes")
+    p.add_argument("--executor", choices=("local", "dask", "inline"))
+    p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler, e.g. tcp://HOST:8786")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(
+        prog="python -m pih_drake.study",
+        description="Learn robust peg-in-hole insertion parameters (Sorensen et al. 2016).",
+    )
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("learn", help="online learning (the paper's study)")
+    _add_run_options(p)
+
+    p = sub.add_parser("naive", help="naive sampling of every grid point N times")
+    _add_run_options(p, learn=False)
+    p.add_argument("--repeats", type=int, metavar="N", help="episodes per point (paper: 100)")
+    p.add_argument("--points", metavar="I,J,..", help="grid indices (default: all)")
+
+    p = sub.add_parser("resample", help="re-simulate a run's best candidates N times")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--candidates", type=int, metavar="K", help="candidates (paper: 10)")
+    p.add_argument("--repeats", type=int, metavar="N", help="episodes each (paper: 500)")
+    _add_exec_options(p)
+
+    p = sub.add_parser("bandwidth", help="cross-validated KDE bandwidth from uniform samples")
+    _add_run_options(p, learn=False)
+    p.add_argument("--repetitions", type=int, metavar="R", help="repetitions (paper: 5)")
+    p.add_argument("--samples", type=int, metavar="N", help="samples each (paper: 5000)")
+    p.add_argument("--write-config", metavar="FILE", help="write the study config with it")
+
+    p = sub.add_parser("replay", help="Meshcat HTML replay of an episode")
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run: its best and bad points")
+    p.add_argument(
+        "--params", nargs="+", type=float, metavar="V", help="X_MM THETA_DEG PHI_DEG [Y_MM]"
+    )
+    p.add_argument("--seed", type=int, default=7, help="episode seed (default 7)")
+    p.add_argument("--scenario", metavar="FILE", help="cell scenario YAML")
+    p.add_argument("--out", metavar="PATH", help="HTML file (or folder for a run)")
+
+    p = sub.add_parser("export", help="trajectory files for the robot")
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run: its chosen point")
+    p.add_argument(
+        "--params", nargs="+", type=float, metavar="V", help="X_MM THETA_DEG PHI_DEG [Y_MM]"
+    )
+    p.add_argument("--scenario", metavar="FILE", help="cell scenario YAML")
+    p.add_argument("--out", metavar="DIR", help="output folder")
+
+    p = sub.add_parser("report", help="(re)build a run's report from its files")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--naive", metavar="NAIVE_RUN", help="a naive run to compare with")
+    return ap
+
+
+# --- config assembly ---------------------------------------------------------------------
+def _overrides(args) -> dict:
+    out = {}
+    for opt, field_name in OVERRIDES.items():
+        if field_name is None:
+            continue
+        v = getattr(args, opt, None)
+        if v is not None:
+            out[field_name] = v
+    if getattr(args, "command", None) == "naive":
+        if args.repeats is not None:
+            out["naive.repeats"] = args.repeats
+        if args.points is not None:
+            try:
+                out["naive.points"] = [int(s) for s in args.points.split(",") if s.strip()]
+            except ValueError:
+                raise UsageError(
+                    f"--points must be comma-separated integers, got {args.points!r}"
+                ) from None
+    if getattr(args, "command", None) == "bandwidth":
+        if args.repetitions is not None:
+            out["bandwidth.repetitions"] = args.repetitions
+        if args.samples is not None:
+            out["bandwidth.samples"] = args.samples
+    return out
+
+
+def _flag_for(message: str, overrides: dict) -> str:
+    for opt, field_name in OVERRIDES.items():
+        if field_name and field_name in overrides and message.find(field_name) >= 0:
+            return f" (set by --{opt.replace('_', '-')})"
+    return ""
+
+
+def _check_backend(cfg) -> None:
+    if cfg.simulator.backend == "drake" and importlib.util.find_spec("pih_drake.sim") is None:
+        raise ConfigError("simulator.backend: drake needs pih_drake.sim, which is not installed")
+    if (
+        cfg.simulator.backend == "surrogate"
+        and importlib.util.find_spec("pih_drake.surrogate") is None
+    ):
+        raise ConfigError("simulator.backend: surrogate needs pih_drake.surrogate (not installed)")
+
+
+def _new_or_resumed(args, kind: str):
+    """Validate everything, then return (run_dir_path, cfg, is_new). Writes nothing."""
+    from pih_drake.study.config import config_from_data, dump, load_study, resolve
+    from pih_drake.study.rundir import RunDir
+
+    overrides = _overrides(args)
+    if args.resume:
+        run, cfg = RunDir.open(args.resume)
+        if run.kind != kind:
+            raise ConfigError(f"--resume: {args.resume} is a {run.kind} run, not {kind}")
+        given = {k for k in OVERRIDES if getattr(args, k, None) is not None}
+        given |= {"config"} if args.config else set()
+        bad = sorted(given - RESUMABLE)
+        if bad or overrides.keys() - {OVERRIDES[k] for k in RESUMABLE}:
+            name = bad[0] if bad else sorted(overrides)[0]
+            raise UsageError(
+                f"--{name.replace('_', '-')} cannot change when resuming (the run keeps its config);"
+                " allowed: --workers, --executor, --scheduler, --iterations"
+            )
+        from pih_drake.study.config import apply_overrides
+
+        data = apply_overrides(dump(cfg), overrides)
+        try:
+            cfg = config_from_data(data, where="--resume")
+        except ConfigError as e:
+            raise ConfigError(f"{e}{_flag_for(str(e), overrides)}") from None
+        _check_backend(cfg)
+        return run.path, cfg, False
+    try:
+        cfg = resolve(load_study(args.config, overrides))
+    except ConfigError as e:
+        raise ConfigError(f"{e}{_flag_for(str(e), overrides)}") from None
+    _check_backend(cfg)
+    return RunDir.plan(cfg, kind), cfg, True
+
+
+# --- commands --------------------------------------------------------------------------------
+def _run_stage(args, argv, kind: str, body) -> int:
+    from pih_drake.study.executors import ExecutorError, make_executor
+    from pih_drake.study.rundir import RunDir, atomic_write_text
+
+    path, cfg, new = _new_or_resumed(args, kind)
+    executor = make_executor(cfg)  # connects to Dask before anything is written
+    try:
+        if new:
+            run = RunDir.create(path, cfg, kind, argv)
+        else:
+            run = RunDir(path)
+            import yaml
+
+            from pih_drake.study.config import dump
+
+            atomic_write_text(
+                run.file(RunDir.CONFIG),
+                f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
+                + yaml.safe_dump(dump(cfg), sort_keys=False),
+            )
+        print(f"run directory: {run.path}", file=sys.stderr, flush=True)
+        session = run.start_session(argv, f"{executor.name}x{executor.workers}")
+        t0 = time.perf_counter()
+        status = "failed"
+        try:
+            body(run, cfg, executor, not args.no_progress)
+            status = "done"
+        except KeyboardInterrupt:
+            status = "interrupted"
+            print(
+                f"interrupted; continue with: python -m pih_drake.study {kind} --resume {run.path}",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
+        except ExecutorError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return EXIT_FAILED
+        finally:
+            run.end_session(session, time.perf_counter() - t0, status)
+    finally:
+        executor.close()
+    print(f"done: {run.path}", file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_learn(args, argv) -> int:
+    from pih_drake.study import finish, runner
+
+    def body(run, cfg, executor, progress):
+        learner = runner.run_learn(run, cfg, executor, progress=progress)
+        finish.finish_learn(run, cfg, executor, learner, progress=progress)
+
+    return _run_stage(args, argv, "learn", body)
+
+
+def cmd_naive(args, argv) -> int:
+    from pih_drake.study import finish, runner
+
+    def body(run, cfg, executor, progress):
+        rows = runner.run_naive(run, cfg, executor, progress=progress)
+        finish.finish_naive(run, cfg, rows)
+
+    return _run_stage(args, argv, "naive", body)
+
+
+def cmd_bandwidth(args, argv) -> int:
+    from pih_drake.study import finish, runner
+
+    if args.write_config:
+        from pih_drake.study.config import check_writable_folder
+
+        check_writable_folder(Path(args.write_config).absolute().parent, "--write-config")
+
+    def body(run, cfg, executor, progress):
+        rows = runner.run_bandwidth_samples(run, cfg, executor, progress=progress)
+        finish.finish_bandwidth(run, cfg, rows, args.write_config)
+
+    return _run_stage(args, argv, "bandwidth", body)
+
+
+def cmd_resample(args, argv) -> int:
+    from pih_drake.study import finish
+    from pih_drake.study.config import apply_overrides, config_from_data, dump
+    from pih_drake.study.executors import make_executor
+    from pih_drake.study.rundir import RunDir
+
+    run, cfg = RunDir.open(args.run_dir)
+    if run.kind != "learn":
+        raise ConfigError(
+            f"RUN_DIR: {args.run_dir} is a {run.kind} run; resample needs a learn run"
+        )
+    if not run.checkpoint_path("learn").exists():
+        raise ConfigError(f"RUN_DIR: {args.run_dir} has no learner checkpoint yet")
+    ov = {}
+    for opt, field_name in (("candidates", "resample.candidates"), ("repeats", "resample.repeats")):
+        if getattr(args, opt) is not None:
+            ov[field_name] = getattr(args, opt)
+    for opt in ("workers", "executor", "scheduler"):
+        if getattr(args, opt) is not None:
+            ov[OVERRIDES[opt]] = getattr(args, opt)
+    cfg = config_from_data(apply_overrides(dump(cfg), ov), where="resample")
+    _check_backend(cfg)
+    with make_executor(cfg) as executor:
+        finish.resample_and_report(run, cfg, executor, progress=not args.no_progress)
+    print(f"done: {run.file('resample.csv')}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _params_arg(values):
+    from pih_drake.params import ActionParams, ParameterError
+
+    if values is None:
+        return None
+    if len(values) not in (3, 4):
+        raise UsageError("--params takes X_MM THETA_DEG PHI_DEG [Y_MM]")
+    try:
+        return ActionParams(*values)
+    except ParameterError as e:
+        raise UsageError(f"--params: {e}") from None
+
+
+def cmd_replay(args, argv) -> int:
+    from pih_drake.study import replay
+
+    params = _params_arg(args.params)
+    if (params is None) == (args.run_dir is None):
+        raise UsageError("replay needs either RUN_DIR or --params")
+    if importlib.util.find_spec("pih_drake.sim") is None:
+        raise ConfigError("replay needs pih_drake.sim (the Drake episode simulator)")
+    if params is not None:
+        out = Path(
+            args.out or f"replay-{params.x_mm:g}-{params.theta_deg:g}-{params.phi_deg:g}.html"
+        )
+        from pih_drake.study.config import check_writable_folder
+
+        check_writable_folder(out.absolute().parent, "--out")
+        res = replay.replay_params(params, args.seed, out, scenario=args.scenario)
+        print(f"{out}: {res['reason']}", file=sys.stderr)
+        return EXIT_OK
+    from pih_drake.study.rundir import RunDir
+
+    run, cfg = RunDir.open(args.run_dir)
+    files = replay.replay_run(run, cfg, out_dir=Path(args.out) if args.out else None)
+    for f in files:
+        print(f, file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_export(args, argv) -> int:
+    from pih_drake.study import exporting
+
+    params = _params_arg(args.params)
+    if (params is None) == (args.run_dir is None):
+        raise UsageError("export needs either RUN_DIR or --params")
+    files = exporting.export(
+        params=params, run_dir=args.run_dir, out=args.out, scenario=args.scenario
+    )
+    for f in files:
+        print(f, file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_report(args, argv) -> int:
+    from pih_drake.study import finish
+    from pih_drake.study.rundir import RunDir
+
+    run, cfg = RunDir.open(args.run_dir)
+    naive = RunDir.open(args.naive) if args.naive else None
+    out = finish.build_report(run, cfg, naive=naive)
+    print(f"{out}", file=sys.stderr)
+    return EXIT_OK
+
+
+COMMANDS = {
+    "learn": cmd_learn,
+    "naive": cmd_naive,
+    "resample": cmd_resample,
+    "bandwidth": cmd_bandwidth,
+    "replay": cmd_replay,
+    "export": cmd_export,
+    "report": cmd_report,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:
+        argv = ["learn"]  # the paper's study on the embedded default configuration
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            raise UsageError("python -m pih_drake.study: a COMMAND is required (see --help)")
+        return COMMANDS[args.command](args, argv)
+    except (UsageError, ConfigError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,472 @@
+"""The typed study configuration: a YAML file loaded strictly into frozen dataclasses.
+
+A study config says everything a run depends on: the grid, the learner and its
+representation, how many simulations, the seed, the simulator backend and perturbation,
+how to execute (local processes or a Dask cluster) and where to write. A run is determined
+by its resolved config (written into the run directory) and nothing else, so
+``--resume RUN_DIR`` needs no other input.
+
+Validation happens here, completely, before anything is written: every error is a
+``ConfigError`` with one line naming the dotted field.
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+from pih_drake.config import ConfigError, from_dict, load_yaml, to_dict
+from pih_drake.params import PARAM_NAMES, ParameterError, ParameterGrid
+
+#: Repository root (studies/ and models/ live here).
+REPO_ROOT = Path(__file__).resolve().parents[2]
+STUDIES_DIR = REPO_ROOT / "studies"
+PAPER_STUDY = STUDIES_DIR / "paper.yaml"
+QUICK_STUDY = STUDIES_DIR / "quick.yaml"
+
+
+def _require(cond: bool, message: str) -> None:
+    if not cond:
+        raise ConfigError(message)
+
+
+@dataclass(frozen=True)
+class AxisConfig:
+    """One searched grid axis: ``steps`` evenly spaced values of ``name`` in [lo, hi]."""
+
+    name: str
+    lo: float
+    hi: float
+    steps: int
+
+
+_PAPER_AXES = (
+    AxisConfig("x_mm", -5.0, 5.0, 35),
+    AxisConfig("theta_deg", 0.0, 30.0, 23),
+    AxisConfig("phi_deg", 0.0, 45.0, 5),
+)
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    """The discretised parameter space (default: the paper's 35 x 23 x 5 grid)."""
+
+    axes: tuple[AxisConfig, ...] = _PAPER_AXES
+    fixed: dict[str, float] = field(default_factory=lambda: {"y_mm": 10.0})
+
+    def build(self) -> ParameterGrid:
+        return ParameterGrid.from_config([to_dict(a) for a in self.axes], self.fixed)
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """The online learner (paper sections 3-4).
+
+    Attributes:
+        representation: ``kde`` (Nadaraya-Watson with CI, the paper's method), ``wilson``
+            (Wilson score per point) or ``naive`` (binomial mean, normal CI).
+        bandwidth: KDE kernel standard deviations per grid axis, in the axis units
+            (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg).
+        z: confidence quantile of the intervals (1.96 = 95 %).
+        batch_size: outcomes per learner round (``ask(batch_size)``). ``null`` resolves to
+            twice the number of workers when the run starts and is then frozen into the run's
+            resolved config, so a resumed run asks exactly the same batches.
+        rolling_window: iterations of the rolling success rate (paper: 150).
+        checkpoint_every: write the learner checkpoint every this many batches.
+    """
+
+    representation: Literal["kde", "wilson", "naive"] = "kde"
+    bandwidth: tuple[float, ...] = (0.20, 0.93, 8.18)
+    z: float = 1.96
+    batch_size: int | None = None
+    rolling_window: int = 150
+    checkpoint_every: int = 10
+
+    def __post_init__(self) -> None:
+        _require(
+            all(b > 0 for b in self.bandwidth),
+            f"learner.bandwidth values must be > 0, got {list(self.bandwidth)}",
+        )
+        _require(0 < self.z <= 10, f"learner.z must be in (0, 10], got {self.z}")
+        _require(
+            self.batch_size is None or 1 <= self.batch_size <= 10000,
+            f"learner.batch_size must be in [1, 10000] or null, got {self.batch_size}",
+        )
+        _require(
+            self.rolling_window >= 1,
+            f"learner.rolling_window must be >= 1, got {self.rolling_window}",
+        )
+        _require(
+            self.checkpoint_every >= 1,
+            f"learner.checkpoint_every must be >= 1, got {self.checkpoint_every}",
+        )
+
+
+@dataclass(frozen=True)
+class PerturbationConfig:
+    """Grasp offset of the pipe per episode (DESIGN.md): each of the two offsets
+    perpendicular to the pipe axis ~ N(0, sigma_mm), redrawn while its magnitude exceeds
+    max_mm."""
+
+    sigma_mm: float = 0.35
+    max_mm: float = 0.49
+
+    def __post_init__(self) -> None:
+        _require(
+            0 <= self.sigma_mm <= 5, f"perturbation.sigma_mm must be in [0, 5], got {self.sigma_mm}"
+        )
+        _require(0 < self.max_mm <= 5, f"perturbation.max_mm must be in (0, 5], got {self.max_mm}")
+
+
+@dataclass(frozen=True)
+class SurrogateConfig:
+    """Options of the analytic surrogate backend.
+
+    Attributes:
+        cost_s: CPU time burnt per episode (busy loop) to emulate an expensive simulator;
+            used by the worker benchmark and the crash tests. 0 = as fast as possible.
+    """
+
+    cost_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _require(
+            0 <= self.cost_s <= 60,
+            f"simulator.surrogate.cost_s must be in [0, 60], got {self.cost_s}",
+        )
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    """Which simulator runs an episode.
+
+    Attributes:
+        backend: ``drake`` (``pih_drake.sim.EpisodeRunner``, the physics) or ``surrogate``
+            (``pih_drake.surrogate``, analytic and cheap: tests, first contact, method work).
+        scenario: cell scenario YAML for the drake backend (default: the default cell).
+        perturbation: per-episode grasp perturbation.
+        surrogate: options of the surrogate backend.
+        max_retries: times an episode is retried after its worker process died.
+        episode_timeout_s: an episode running longer is killed and recorded as a failure
+            with reason ``timeout`` (local executor). ``null``: no limit.
+    """
+
+    backend: Literal["drake", "surrogate"] = "drake"
+    scenario: str | None = None
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    surrogate: SurrogateConfig = field(default_factory=SurrogateConfig)
+    max_retries: int = 2
+    episode_timeout_s: float | None = None
+
+    def __post_init__(self) -> None:
+        _require(
+            0 <= self.max_retries <= 10,
+            f"simulator.max_retries must be in [0, 10], got {self.max_retries}",
+        )
+        _require(
+            self.episode_timeout_s is None or self.episode_timeout_s > 0,
+            f"simulator.episode_timeout_s must be > 0 or null, got {self.episode_timeout_s}",
+        )
+
+
+_SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://\S+$")
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """Where the episodes run.
+
+    Attributes:
+        executor: ``local`` (worker processes on this machine, each builds its simulator
+            once), ``dask`` (an existing Dask distributed scheduler) or ``inline`` (in this
+            process; debugging).
+        workers: local worker processes (ignored by dask and inline).
+        scheduler: Dask scheduler address, e.g. ``tcp://10.0.0.5:8786`` (executor dask).
+    """
+
+    executor: Literal["local", "dask", "inline"] = "local"
+    workers: int = 1
+    scheduler: str | None = None
+
+    def __post_init__(self) -> None:
+        _require(
+            1 <= self.workers <= 256, f"execution.workers must be in [1, 256], got {self.workers}"
+        )
+        if self.executor == "dask":
+            _require(
+                self.scheduler is not None,
+                "execution.scheduler is required with executor dask (e.g. tcp://HOST:8786)",
+            )
+        if self.scheduler is not None:
+            _require(
+                bool(_SCHEDULER_RE.match(self.scheduler)),
+                f"execution.scheduler must look like tcp://HOST:PORT, got {self.scheduler!r}",
+            )
+
+
+@dataclass(frozen=True)
+class NaiveConfig:
+    """Naive sampling baseline: every grid point (or ``points``) ``repeats`` times."""
+
+    repeats: int = 100
+    points: tuple[int, ...] | None = None
+    batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        _require(
+            1 <= self.repeats <= 100000, f"naive.repeats must be in [1, 100000], got {self.repeats}"
+        )
+        _require(
+            1 <= self.batch_size <= 100000,
+            f"naive.batch_size must be in [1, 100000], got {self.batch_size}",
+        )
+
+
+@dataclass(frozen=True)
+class ResampleConfig:
+    """Re-sampling of the best separated candidates (paper: 10 x 500)."""
+
+    candidates: int = 10
+    repeats: int = 500
+
+    def __post_init__(self) -> None:
+        _require(
+            1 <= self.candidates <= 1000,
+            f"resample.candidates must be in [1, 1000], got {self.candidates}",
+        )
+        _require(
+            0 <= self.repeats <= 100000,
+            f"resample.repeats must be in [0, 100000], got {self.repeats}",
+        )
+
+
+@dataclass(frozen=True)
+class BandwidthConfig:
+    """Cross-validated bandwidth from uniformly drawn samples (paper: 5 x 5000)."""
+
+    repetitions: int = 5
+    samples: int = 5000
+
+    def __post_init__(self) -> None:
+        _require(
+            1 <= self.repetitions <= 100,
+            f"bandwidth.repetitions must be in [1, 100], got {self.repetitions}",
+        )
+        _require(
+            10 <= self.samples <= 1000000,
+            f"bandwidth.samples must be in [10, 1000000], got {self.samples}",
+        )
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """What the end of a run produces besides the tables."""
+
+    replays: bool = True
+    bad_points: int = 3
+
+    def __post_init__(self) -> None:
+        _require(
+            0 <= self.bad_points <= 20,
+            f"report.bad_points must be in [0, 20], got {self.bad_points}",
+        )
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """Where runs go: ``root/<name>-<UTC timestamp>`` unless ``run_dir`` is given."""
+
+    root: str = "runs"
+    run_dir: str | None = None
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """A whole study. See ``studies/paper.yaml`` for an annotated example."""
+
+    name: str = "study"
+    seed: int = 0
+    iterations: int = 3000
+    grid: GridConfig = field(default_factory=GridConfig)
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    naive: NaiveConfig = field(default_factory=NaiveConfig)
+    resample: ResampleConfig = field(default_factory=ResampleConfig)
+    bandwidth: BandwidthConfig = field(default_factory=BandwidthConfig)
+    report: ReportConfig = field(default_factory=ReportConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+    def __post_init__(self) -> None:
+        _require(
+            bool(re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", self.name)),
+            f"name must be 1-64 characters of A-Z a-z 0-9 _ . -, got {self.name!r}",
+        )
+        _require(0 <= self.seed < 2**63, f"seed must be in [0, 2**63), got {self.seed}")
+        _require(
+            1 <= self.iterations <= 10**8,
+            f"iterations must be in [1, 100000000], got {self.iterations}",
+        )
+
+
+def _check_grid(cfg: StudyConfig) -> ParameterGrid:
+    try:
+        grid = cfg.grid.build()
+    except ParameterError as e:
+        raise ConfigError(f"grid: {e}") from None
+    dims = len(grid.axes)
+    if len(cfg.learner.bandwidth) != dims:
+        raise ConfigError(
+            f"learner.bandwidth must have {dims} values (one per grid axis {', '.join(grid.names)}),"
+            f" got {len(cfg.learner.bandwidth)}"
+        )
+    if cfg.naive.points is not None:
+        for i, p in enumerate(cfg.naive.points):
+            _require(
+                0 <= p < len(grid), f"naive.points[{i}] must be in [0, {len(grid) - 1}], got {p}"
+            )
+    return grid
+
+
+def _check_scenario(cfg: StudyConfig) -> None:
+    if cfg.simulator.scenario is None:
+        return
+    from pih_drake.scenario import load_scenario
+
+    path = Path(cfg.simulator.scenario)
+    if not path.is_file():
+        raise ConfigError(f"simulator.scenario: file not found: {path}")
+    try:
+        load_scenario(path)
+    except ConfigError as e:
+        raise ConfigError(f"simulator.scenario: {e}") from None
+
+
+def check_writable_folder(path: Path, field_name: str) -> None:
+    """Check that ``path`` is (or can be created as) a writable folder, writing nothing.
+
+    Probes with a temporary file in the nearest existing ancestor (``os.access`` is no
+    use when running as root).
+    """
+    p = path.absolute()
+    probe = p
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"{field_name}: {probe} is not a folder, cannot write {p}")
+    try:
+        with tempfile.NamedTemporaryFile(dir=probe, prefix=".pih_probe_"):
+            pass
+    except OSError as e:
+        raise ConfigError(f"{field_name}: folder {probe} is not writable ({e.strerror})") from None
+
+
+def validate(cfg: StudyConfig) -> ParameterGrid:
+    """Cross-field checks of a loaded config; returns the built grid.
+
+    Raises:
+        ConfigError: one line naming the field.
+    """
+    grid = _check_grid(cfg)
+    _check_scenario(cfg)
+    return grid
+
+
+def load_study(path: str | Path | None = None, overrides: dict | None = None) -> StudyConfig:
+    """Load a study YAML (default ``studies/paper.yaml``) with dotted-path overrides.
+
+    Args:
+        path: the YAML file.
+        overrides: ``{"execution.workers": 2, ...}`` applied to the raw data before typing,
+            so an override is checked exactly like a value in the file.
+
+    Raises:
+        ConfigError: one line naming the file (if relevant) and the field.
+    """
+    p = Path(path) if path is not None else PAPER_STUDY
+    data = load_yaml(p)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
+    data = apply_overrides(data, overrides or {})
+    try:
+        cfg = from_dict(StudyConfig, data)
+        validate(cfg)
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+    return cfg
+
+
+def apply_overrides(data: dict, overrides: dict) -> dict:
+    """Return a copy of nested ``data`` with ``{"a.b": v}`` set (creating mappings)."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        node = out
+        keys = dotted.split(".")
+        for k in keys[:-1]:
+            if not isinstance(node.get(k), dict):
+                node[k] = {} if node.get(k) is None else node[k]
+                if not isinstance(node[k], dict):
+                    raise ConfigError(f"{dotted}: {k} is not a mapping")
+            node = node[k]
+        node[keys[-1]] = value
+    return out
+
+
+def resolve(cfg: StudyConfig) -> StudyConfig:
+    """Freeze the choices made at start: the batch size, absolute file paths."""
+    learner = cfg.learner
+    if learner.batch_size is None:
+        workers = cfg.execution.workers if cfg.execution.executor == "local" else 8
+        learner = replace(learner, batch_size=2 * workers)
+    sim = cfg.simulator
+    if sim.scenario is not None:
+        sim = replace(sim, scenario=str(Path(sim.scenario).resolve()))
+    return replace(cfg, learner=learner, simulator=sim)
+
+
+def config_from_data(data: dict, where: str = "config") -> StudyConfig:
+    """Type and validate an already-parsed config (the resolved config of a run dir)."""
+    try:
+        cfg = from_dict(StudyConfig, data)
+        validate(cfg)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    return cfg
+
+
+def dump(cfg: StudyConfig) -> dict:
+    return to_dict(cfg)
+
+
+__all__ = [
+    "PARAM_NAMES",
+    "AxisConfig",
+    "BandwidthConfig",
+    "ConfigError",
+    "ExecutionConfig",
+    "GridConfig",
+    "LearnerConfig",
+    "NaiveConfig",
+    "OutputConfig",
+    "PerturbationConfig",
+    "ReportConfig",
+    "ResampleConfig",
+    "SimulatorConfig",
+    "StudyConfig",
+    "SurrogateConfig",
+    "apply_overrides",
+    "check_writable_folder",
+    "config_from_data",
+    "load_study",
+    "resolve",
+    "validate",
+]

@@ -1,0 +1,387 @@
+"""Executors: run a batch of episode tasks somewhere and return their results in order.
+
+* ``InlineExecutor``: in this process (debugging, tiny surrogate runs).
+* ``LocalExecutor``: N worker processes on this machine. Each builds its simulator once,
+  then receives one task at a time over a pipe, so a fast worker never waits behind a slow
+  one. A worker that dies (segfault, OOM kill, SIGKILL) is detected through its process
+  sentinel, replaced by a fresh process, and its episode retried up to ``max_retries``
+  times (then recorded as a failure with reason ``worker_crash``). An episode over
+  ``timeout_s`` has its worker killed and is recorded as reason ``timeout``.
+* ``DaskExecutor``: a Dask distributed cluster (``--executor dask --scheduler tcp://H:8786``).
+  A worker plugin builds one simulator per worker when the worker joins; tasks use it
+  through a per-worker pool (one simulator per concurrently running thread). Dask itself
+  reschedules the tasks of a worker that died; a task that kills workers repeatedly
+  (``KilledWorker``) is recorded as ``worker_crash``.
+
+Every task's result depends only on the task (parameters and seed), never on which worker
+ran it or how often it was retried, so executors are interchangeable.
+"""
+
+from __future__ import annotations
+
+import collections
+import multiprocessing as mp
+import os
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable
+from multiprocessing.connection import wait
+
+from pih_drake.study.simulators import SimSpec, build_simulator, run_task
+
+ResultCallback = Callable[[dict], None] | None
+
+
+class ExecutorError(RuntimeError):
+    """The executor cannot run episodes at all (e.g. the simulator does not build)."""
+
+
+def _failure(task: dict, reason: str, error: str) -> dict:
+    return {
+        "success": False,
+        "reason": reason,
+        "error": error,
+        "wall_s": 0.0,
+        "worker": None,
+        "sample": task["sample"],
+    }
+
+
+class Executor:
+    """Interface: ``run(tasks, on_result) -> results`` in the order of ``tasks``."""
+
+    name = "executor"
+    workers = 1
+
+    def run(self, tasks: list[dict], on_result: ResultCallback = None) -> list[dict]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class InlineExecutor(Executor):
+    """Runs tasks one after the other in the calling process."""
+
+    name = "inline"
+
+    def __init__(self, spec: SimSpec):
+        self.spec = spec
+        self._sim = None
+
+    def run(self, tasks, on_result=None):
+        if self._sim is None:
+            try:
+                self._sim = build_simulator(self.spec)
+            except Exception as e:
+                raise ExecutorError(f"simulator {self.spec.backend} does not build: {e}") from e
+        out = []
+        for t in tasks:
+            r = run_task(self._sim, t)
+            out.append(r)
+            if on_result:
+                on_result(r)
+        return out
+
+
+# --- local worker processes -----------------------------------------------------------------
+def _worker_main(conn, spec: SimSpec) -> None:
+    """Body of a local worker process: build once, then serve tasks until told to stop."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    try:
+        sim = build_simulator(spec)
+    except BaseException as e:
+        conn.send(("build_error", f"{type(e).__name__}: {e}".splitlines()[0]))
+        return
+    conn.send(("ready", os.getpid()))
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        conn.send(("result", run_task(sim, task)))
+
+
+class _Worker:
+    def __init__(self, ctx, spec: SimSpec):
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(target=_worker_main, args=(child, spec), daemon=True)
+        self.proc.start()
+        child.close()
+        self.ready = False
+        self.task: dict | None = None
+        self.started = 0.0
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def kill(self) -> None:
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join(timeout=5)
+        self.conn.close()
+
+
+class LocalExecutor(Executor):
+    """A pool of local worker processes, each with its own simulator built once.
+
+    Args:
+        spec: what each worker builds.
+        workers: number of processes.
+        max_retries: retries of an episode whose worker died.
+        timeout_s: per-episode wall-time limit (``None``: none).
+        start_method: multiprocessing start method; ``spawn`` (default) gives each worker
+            a clean interpreter, which Drake needs if the parent ever imported it.
+    """
+
+    name = "local"
+
+    def __init__(
+        self,
+        spec: SimSpec,
+        workers: int = 1,
+        max_retries: int = 2,
+        timeout_s: float | None = None,
+        start_method: str = "spawn",
+    ):
+        self.spec = spec
+        self.workers = int(workers)
+        self.max_retries = int(max_retries)
+        self.timeout_s = timeout_s
+        self._ctx = mp.get_context(start_method)
+        self._pool: list[_Worker] = []
+        self.replaced = 0  # workers that died and were replaced (for tests and the report)
+        self.retried = 0
+
+    def _ensure_pool(self) -> None:
+        while len(self._pool) < self.workers:
+            self._pool.append(_Worker(self._ctx, self.spec))
+
+    def worker_pids(self) -> list[int]:
+        return [w.pid for w in self._pool]
+
+    def busy_pids(self) -> list[int]:
+        return [w.pid for w in self._pool if w.task is not None]
+
+    def _replace(self, w: _Worker) -> None:
+        w.kill()
+        self._pool.remove(w)
+        self.replaced += 1
+        self._pool.append(_Worker(self._ctx, self.spec))
+
+    def run(self, tasks, on_result=None):
+        self._ensure_pool()
+        pending = collections.deque(range(len(tasks)))
+        attempts = [0] * len(tasks)
+        results: list[dict | None] = [None] * len(tasks)
+        remaining = len(tasks)
+        while remaining:
+            for w in self._pool:  # hand out work to idle workers
+                if w.ready and w.task is None and pending:
+                    i = pending.popleft()
+                    w.task = {"i": i, **tasks[i]}
+                    w.started = time.monotonic()
+                    try:
+                        w.conn.send(tasks[i])
+                    except (BrokenPipeError, OSError):
+                        pass  # dead worker: its sentinel fires below
+            by_obj = {}
+            for w in self._pool:
+                by_obj[w.conn] = w
+                by_obj[w.proc.sentinel] = w
+            ready = wait(list(by_obj), timeout=0.5)
+            dead: set[_Worker] = set()
+            for obj in ready:
+                w = by_obj[obj]
+                if obj is w.conn:
+                    try:
+                        kind, payload = w.conn.recv()
+                    except (EOFError, OSError):
+                        dead.add(w)
+                        continue
+                    if kind == "ready":
+                        w.ready = True
+                    elif kind == "build_error":
+                        self.close()
+                        raise ExecutorError(
+                            f"simulator {self.spec.backend} does not build in a worker: {payload}"
+                        )
+                    elif kind == "result":
+                        i = w.task["i"]
+                        w.task = None
+                        results[i] = payload
+                        remaining -= 1
+                        if on_result:
+                            on_result(payload)
+                elif not w.proc.is_alive():
+                    dead.add(w)
+            now = time.monotonic()
+            for w in self._pool:
+                if (
+                    self.timeout_s is not None
+                    and w.task is not None
+                    and now - w.started > self.timeout_s
+                    and w not in dead
+                ):
+                    i = w.task["i"]
+                    w.task = None
+                    results[i] = _failure(tasks[i], "timeout", f"episode over {self.timeout_s} s")
+                    remaining -= 1
+                    if on_result:
+                        on_result(results[i])
+                    dead.add(w)
+            for w in dead:
+                if w.task is not None:
+                    i = w.task["i"]
+                    attempts[i] += 1
+                    if attempts[i] > self.max_retries:
+                        results[i] = _failure(
+                            tasks[i], "worker_crash", f"worker died {attempts[i]} times"
+                        )
+                        remaining -= 1
+                        if on_result:
+                            on_result(results[i])
+                    else:
+                        self.retried += 1
+                        pending.appendleft(i)
+                    w.task = None
+                elif not w.ready and not w.proc.is_alive() and w.proc.exitcode not in (0, None):
+                    # died while building: do not loop forever on a simulator that kills itself
+                    attempts_build = getattr(self, "_build_deaths", 0) + 1
+                    self._build_deaths = attempts_build
+                    if attempts_build > 3 * self.workers + self.max_retries:
+                        self.close()
+                        raise ExecutorError(
+                            f"worker processes die while building simulator {self.spec.backend}"
+                            f" (exit code {w.proc.exitcode})"
+                        )
+                self._replace(w)
+        return results  # type: ignore[return-value]
+
+    def close(self) -> None:
+        for w in self._pool:
+            try:
+                w.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        deadline = time.monotonic() + 5
+        for w in self._pool:
+            w.proc.join(timeout=max(0.0, deadline - time.monotonic()))
+            w.kill()
+        self._pool = []
+
+
+# --- dask distributed ------------------------------------------------------------------------
+_DASK_POOLS: dict[SimSpec, queue.SimpleQueue] = {}
+_DASK_LOCK = threading.Lock()
+
+
+def _dask_pool(spec: SimSpec) -> queue.SimpleQueue:
+    with _DASK_LOCK:
+        pool = _DASK_POOLS.get(spec)
+        if pool is None:
+            pool = _DASK_POOLS[spec] = queue.SimpleQueue()
+        return pool
+
+
+def _dask_run(spec: SimSpec, task: dict) -> dict:
+    """Dask task: borrow this worker's simulator (build one if all are busy), run, return."""
+    pool = _dask_pool(spec)
+    try:
+        sim = pool.get_nowait()
+    except queue.Empty:
+        sim = build_simulator(spec)
+    try:
+        return run_task(sim, task)
+    finally:
+        pool.put(sim)
+
+
+def _make_plugin(spec: SimSpec):
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class _Plugin(WorkerPlugin):
+        name = f"pih-drake-sim-{abs(hash(spec))}"
+
+        def __init__(self, spec):
+            self.spec = spec
+
+        def setup(self, worker):
+            _dask_pool(self.spec).put(build_simulator(self.spec))
+
+    return _Plugin(spec)
+
+
+class DaskExecutor(Executor):
+    """Runs tasks on a Dask distributed cluster.
+
+    Args:
+        spec: what each worker builds.
+        scheduler: scheduler address (``tcp://host:8786``).
+        timeout_s: time to wait for the scheduler.
+
+    Workers must be able to import ``pih_drake`` (install the project on every machine).
+    """
+
+    name = "dask"
+
+    def __init__(self, spec: SimSpec, scheduler: str, timeout_s: float = 30.0):
+        from distributed import Client
+
+        self.spec = spec
+        try:
+            self.client = Client(scheduler, timeout=timeout_s, set_as_default=False)
+        except OSError as e:
+            raise ExecutorError(f"cannot reach Dask scheduler {scheduler}: {e}") from None
+        # Build once per worker at join time; tasks also build lazily if the plugin missed one.
+        self.client.register_plugin(_make_plugin(spec))
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+
+    def run(self, tasks, on_result=None):
+        from distributed import as_completed
+
+        futures = {
+            self.client.submit(_dask_run, self.spec, t, pure=False, retries=0): i
+            for i, t in enumerate(tasks)
+        }
+        results: list[dict | None] = [None] * len(tasks)
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            try:
+                r = fut.result()
+            except Exception as e:  # KilledWorker and friends
+                r = _failure(tasks[i], "worker_crash", f"{type(e).__name__}: {e}"[:300])
+            results[i] = r
+            if on_result:
+                on_result(r)
+        return results  # type: ignore[return-value]
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def make_executor(cfg, spec: SimSpec | None = None) -> Executor:
+    """The executor a study config asks for."""
+    spec = spec or SimSpec.from_config(cfg.simulator)
+    ex = cfg.execution
+    if ex.executor == "inline":
+        return InlineExecutor(spec)
+    if ex.executor == "dask":
+        return DaskExecutor(spec, ex.scheduler)
+    return LocalExecutor(
+        spec,
+        workers=ex.workers,
+        max_retries=cfg.simulator.max_retries,
+        timeout_s=cfg.simulator.episode_timeout_s,
+    )

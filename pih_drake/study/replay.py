@@ -1,0 +1,103 @@
+"""Meshcat HTML replays of episodes (Drake backend only: the surrogate has no scene).
+
+A replay is ``EpisodeRunner.run(params, seed, record=path)``: a self-contained HTML file
+that opens offline in a browser. Replays run in a worker process like every episode, so
+the study process never loads pydrake.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from pih_drake.params import ActionParams
+from pih_drake.study.executors import LocalExecutor
+from pih_drake.study.seeds import episode_seed
+from pih_drake.study.simulators import SimSpec
+
+
+class ReplayUnavailable(RuntimeError):
+    """No Drake simulator in this installation."""
+
+
+def _drake_spec(scenario: str | None, sim_cfg=None) -> SimSpec:
+    if importlib.util.find_spec("pih_drake.sim") is None:
+        raise ReplayUnavailable("pih_drake.sim (the Drake episode simulator) is not installed")
+    if sim_cfg is not None:
+        return SimSpec(
+            backend="drake",
+            scenario=sim_cfg.scenario,
+            sigma_mm=sim_cfg.perturbation.sigma_mm,
+            max_mm=sim_cfg.perturbation.max_mm,
+        )
+    return SimSpec(backend="drake", scenario=scenario)
+
+
+def _record(spec: SimSpec, jobs: list[tuple[ActionParams, int, Path]]) -> list[dict]:
+    tasks = [
+        {
+            "stage": "replay",
+            "sample": k,
+            "params": p.as_dict(),
+            "seed": int(s),
+            "record": str(out.absolute()),
+        }
+        for k, (p, s, out) in enumerate(jobs)
+    ]
+    with LocalExecutor(spec, workers=1, max_retries=1) as ex:
+        return ex.run(tasks)
+
+
+def replay_params(params: ActionParams, seed: int, out: Path, scenario: str | None = None) -> dict:
+    """Record one episode of ``params`` with ``seed`` into the HTML file ``out``."""
+    (result,) = _record(_drake_spec(scenario), [(params, seed, Path(out))])
+    if not Path(out).is_file():
+        raise ReplayUnavailable(
+            f"no replay written ({result.get('reason')}: {result.get('error', '')})"
+        )
+    return result
+
+
+def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
+    """Replays of a run's chosen point and its bad points into ``replays/``."""
+    from pih_drake.study import finish
+    from pih_drake.study.runner import load_learn_state
+
+    spec = _drake_spec(None, cfg.simulator)
+    grid = cfg.grid.build()
+    learner, batches = load_learn_state(run, cfg, grid)
+    rows = [r for b in batches for r in b]
+    cands = finish.candidates_table(learner, grid, cfg.resample.candidates)
+    table = finish.resample_table(cfg, cands, run.log("resample").read())
+    chosen = finish.choose(table)
+    if chosen is None:
+        return []
+    bad = finish.bad_points(learner, grid, rows, chosen["index"], cfg.report.bad_points)
+    folder = Path(out_dir) if out_dir is not None else run.file("replays")
+    folder.mkdir(parents=True, exist_ok=True)
+    jobs = [
+        (
+            grid.params(chosen["index"]),
+            episode_seed(cfg.seed, "replay", chosen["index"]),
+            folder / "chosen.html",
+        )
+    ]
+    for k, i in enumerate(bad, 1):
+        jobs.append((grid.params(i), episode_seed(cfg.seed, "replay", i), folder / f"bad-{k}.html"))
+    results = _record(spec, jobs)
+    files, what = [], []
+    for (p, s, out), r, label in zip(
+        jobs, results, ["chosen"] + [f"bad point {k}" for k in range(1, len(bad) + 1)]
+    ):
+        if out.is_file():
+            rel = out.relative_to(run.path) if out.is_relative_to(run.path) else out
+            files.append(str(rel))
+            what.append(
+                f"{label}: x {p.x_mm:.2f} mm, theta {p.theta_deg:.2f} deg, phi {p.phi_deg:.2f} deg,"
+                f" seed {s}: {r['reason']}"
+            )
+    run.set_stage("replays", status="done", files=files, what=what)
+    return files
+
+
+__all__ = ["ReplayUnavailable", "replay_params", "replay_run"]

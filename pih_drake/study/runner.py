@@ -1,0 +1,386 @@
+"""The study loops: learn, naive sampling, re-sampling, bandwidth samples. All resumable.
+
+**learn** proceeds in batches: ``ask(batch_size)`` -> run the batch on the executor ->
+append its rows to ``learn.jsonl`` (one write + fsync) -> ``tell``. Every
+``checkpoint_every`` batches the learner is pickled to ``learn.ckpt`` (atomically). On
+resume the log is cut back to its last complete batch, the checkpoint is loaded and the
+batches logged after it are replayed into the learner (``ask`` must return exactly the
+logged points: a check that the code and config did not change), then the loop goes on.
+Since every episode's seed is a function of (study seed, sample number), the resumed run
+is the uninterrupted one, bit for bit.
+
+**naive**, **resample** and **bandwidth** run independent episodes keyed by (grid point,
+repetition) or sample number; their rows are self-contained, so resuming just skips the
+keys already in the log.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import time
+from collections.abc import Callable, Iterator
+
+import numpy as np
+
+from pih_drake.params import ParameterGrid
+from pih_drake.study import learners
+from pih_drake.study.config import StudyConfig
+from pih_drake.study.executors import Executor
+from pih_drake.study.rundir import RunDir, RunDirError
+from pih_drake.study.seeds import episode_seed, stage_rng
+
+
+class Progress:
+    """tqdm bar over simulations: rate (sims/s), rolling success, candidates left, ETA."""
+
+    def __init__(self, total: int, initial: int, desc: str, window: int, enabled: bool = True):
+        from tqdm import tqdm
+
+        self.window = collections.deque(maxlen=window)
+        self.bar = tqdm(
+            total=total,
+            initial=initial,
+            desc=desc,
+            unit="sim",
+            disable=not enabled,
+            dynamic_ncols=True,
+            mininterval=0.5,
+            smoothing=0.05,
+        )
+        self.candidates: int | None = None
+
+    def seed_window(self, outcomes) -> None:
+        self.window.extend(bool(o) for o in outcomes)
+
+    def on_result(self, r: dict) -> None:
+        self.window.append(bool(r["success"]))
+        self.bar.update(1)
+
+    def set_candidates(self, n: int) -> None:
+        self.candidates = n
+        self.refresh()
+
+    def refresh(self) -> None:
+        post = {}
+        if self.window:
+            post["success"] = f"{100 * sum(self.window) / len(self.window):.0f}%"
+        if self.candidates is not None:
+            post["candidates"] = self.candidates
+        self.bar.set_postfix(post, refresh=False)
+
+    def close(self) -> None:
+        self.refresh()
+        self.bar.close()
+
+
+def _params_row(grid: ParameterGrid, index: int) -> dict:
+    return grid.params(int(index)).as_dict()
+
+
+def _row(task: dict, result: dict, extra: dict) -> dict:
+    diag = {
+        k: v
+        for k, v in result.items()
+        if k not in ("success", "reason", "wall_s", "worker", "sample")
+    }
+    row = {
+        "sample": task["sample"],
+        **extra,
+        **task["params"],
+        "seed": task["seed"],
+        "success": bool(result["success"]),
+        "reason": result["reason"],
+        "wall_s": round(float(result.get("wall_s") or 0.0), 6),
+        "worker": result.get("worker"),
+        "t": round(time.time(), 3),
+        "diag": diag,
+    }
+    return row
+
+
+# --- learn ------------------------------------------------------------------------------------
+def _complete_batches(rows: list[dict]) -> list[list[dict]]:
+    """Group learn rows into batches; drop an incomplete last batch; check consistency."""
+    batches: list[list[dict]] = []
+    for r in rows:
+        b = r["batch"]
+        if batches and batches[-1][0]["batch"] == b:
+            batches[-1].append(r)
+        elif b == len(batches):
+            batches.append([r])
+        else:
+            raise RunDirError(f"learn.jsonl: batch {b} follows batch {len(batches) - 1}")
+    if batches and len(batches[-1]) < batches[-1][0]["batch_n"]:
+        batches.pop()
+    expected = 0
+    for batch in batches:
+        if len(batch) != batch[0]["batch_n"]:
+            raise RunDirError(f"learn.jsonl: batch {batch[0]['batch']} has a wrong row count")
+        if [r["sample"] for r in batch] != list(range(expected, expected + len(batch))):
+            raise RunDirError(f"learn.jsonl: batch {batch[0]['batch']} has wrong sample numbers")
+        expected += len(batch)
+    return batches
+
+
+def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid, repair: bool = False):
+    """Rebuild the learner of a run from its checkpoint and log.
+
+    Returns:
+        (learner, batches) where ``batches`` are the complete logged batches.
+
+    Raises:
+        RunDirError: the log and the learner disagree (code or config changed).
+    """
+    log = run.log("learn")
+    rows = log.read(repair=repair)
+    batches = _complete_batches(rows)
+    n_rows = sum(len(b) for b in batches)
+    if repair and n_rows < len(rows):
+        log.rewrite([r for b in batches for r in b])  # cut the torn batch off
+    ckpt = run.read_checkpoint("learn")
+    if ckpt is not None and ckpt["batches"] <= len(batches):
+        learner, start = ckpt["learner"], ckpt["batches"]
+    else:  # no checkpoint (or one ahead of a truncated log): replay from the start
+        learner, start = learners.make_learner(cfg, grid), 0
+    for batch in batches[start:]:
+        learners.candidate_count(learner)  # mirror the live loop's calls exactly
+        idx = np.asarray(learner.ask(len(batch)), dtype=int).reshape(-1)
+        logged = np.array([r["index"] for r in batch], dtype=int)
+        if not np.array_equal(idx, logged):
+            raise RunDirError(
+                f"learn.jsonl: replaying batch {batch[0]['batch']} the learner asked for other"
+                " points than logged (code or config changed since the run started)"
+            )
+        learner.tell(logged, np.array([r["success"] for r in batch], dtype=bool))
+    return learner, batches
+
+
+def run_learn(
+    run: RunDir,
+    cfg: StudyConfig,
+    executor: Executor,
+    progress: bool = True,
+    stop_after_batches: int | None = None,
+) -> object:
+    """Run (or continue) the learning stage of ``run`` to ``cfg.iterations`` simulations.
+
+    Args:
+        stop_after_batches: stop after this many new batches (tests of interruption).
+
+    Returns:
+        The learner after the last batch.
+    """
+    grid = cfg.grid.build()
+    learner, batches = load_learn_state(run, cfg, grid, repair=True)
+    done = sum(len(b) for b in batches)
+    n_batch = len(batches)
+    log = run.log("learn")
+    bar = Progress(cfg.iterations, done, "learn", cfg.learner.rolling_window, progress)
+    bar.seed_window(r["success"] for b in batches for r in b)
+    run.set_stage("learn", status="running", samples=done)
+    new_batches = 0
+    try:
+        while done < cfg.iterations:
+            n = min(cfg.learner.batch_size, cfg.iterations - done)
+            cand = learners.candidate_count(learner)
+            bar.set_candidates(cand)
+            idx = np.asarray(learner.ask(n), dtype=int).reshape(-1)
+            tasks = [
+                {
+                    "stage": "learn",
+                    "sample": done + j,
+                    "index": int(i),
+                    "params": _params_row(grid, i),
+                    "seed": episode_seed(cfg.seed, "learn", done + j),
+                }
+                for j, i in enumerate(idx)
+            ]
+            results = executor.run(tasks, on_result=bar.on_result)
+            rows = [
+                _row(
+                    t,
+                    r,
+                    {
+                        "iteration": t["sample"] + 1,
+                        "batch": n_batch,
+                        "batch_n": n,
+                        "index": t["index"],
+                        "candidates": cand,
+                    },
+                )
+                for t, r in zip(tasks, results)
+            ]
+            log.append(rows)  # durable before the learner sees it
+            learner.tell(idx, np.array([r["success"] for r in rows], dtype=bool))
+            done += n
+            n_batch += 1
+            new_batches += 1
+            if n_batch % cfg.learner.checkpoint_every == 0 or done >= cfg.iterations:
+                run.write_checkpoint(
+                    "learn", {"batches": n_batch, "samples": done, "learner": learner}
+                )
+            if stop_after_batches is not None and new_batches >= stop_after_batches:
+                break
+        bar.set_candidates(learners.candidate_count(learner))
+    finally:
+        bar.close()
+    status = "done" if done >= cfg.iterations else "partial"
+    run.set_stage("learn", status=status, samples=done, batches=n_batch)
+    return learner
+
+
+# --- independent episodes (naive, resample, bandwidth) ------------------------------------
+def run_keyed(
+    run: RunDir,
+    stage: str,
+    keys: list[tuple],
+    make_task: Callable[[int, tuple], dict],
+    row_extra: Callable[[tuple], dict],
+    key_of_row: Callable[[dict], tuple],
+    executor: Executor,
+    batch_size: int,
+    progress: bool = True,
+    window: int = 150,
+) -> list[dict]:
+    """Run the episodes of ``keys`` not yet in ``<stage>.jsonl``; return all rows of ``keys``.
+
+    Args:
+        keys: hashable keys of the wanted episodes, in run order.
+        make_task: (sample number, key) -> task dict.
+        row_extra: key -> extra row fields.
+        key_of_row: logged row -> its key.
+    """
+    log = run.log(stage)
+    rows = log.read(repair=True)
+    have = {key_of_row(r): r for r in rows}
+    todo = [k for k in keys if k not in have]
+    next_sample = (max(r["sample"] for r in rows) + 1) if rows else 0
+    bar = Progress(len(keys), len(keys) - len(todo), stage, window, progress)
+    bar.seed_window(have[k]["success"] for k in keys if k in have)
+    run.set_stage(stage, status="running", samples=len(keys) - len(todo), total=len(keys))
+    try:
+        for start in range(0, len(todo), batch_size):
+            chunk = todo[start : start + batch_size]
+            tasks = [make_task(next_sample + j, k) for j, k in enumerate(chunk)]
+            results = executor.run(tasks, on_result=bar.on_result)
+            new = [_row(t, r, row_extra(k)) for t, r, k in zip(tasks, results, chunk)]
+            log.append(new)
+            for k, r in zip(chunk, new):
+                have[k] = r
+            next_sample += len(chunk)
+    finally:
+        bar.close()
+    run.set_stage(stage, status="done", samples=len(keys), total=len(keys))
+    return [have[k] for k in keys]
+
+
+def _grid_task(cfg: StudyConfig, grid: ParameterGrid, stage: str):
+    def make(sample: int, key: tuple) -> dict:
+        index, rep = key
+        return {
+            "stage": stage,
+            "sample": sample,
+            "index": int(index),
+            "params": _params_row(grid, index),
+            "seed": episode_seed(cfg.seed, stage, index, rep),
+        }
+
+    return make
+
+
+def naive_keys(grid: ParameterGrid, points, repeats: int) -> list[tuple[int, int]]:
+    """Repetition-major order, so an interrupted run covers the grid evenly."""
+    pts = list(range(len(grid))) if points is None else [int(p) for p in points]
+    return [(p, r) for r in range(repeats) for p in pts]
+
+
+def run_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool = True):
+    grid = cfg.grid.build()
+    keys = naive_keys(grid, cfg.naive.points, cfg.naive.repeats)
+    return run_keyed(
+        run,
+        "naive",
+        keys,
+        _grid_task(cfg, grid, "naive"),
+        lambda k: {"index": k[0], "rep": k[1]},
+        lambda r: (r["index"], r["rep"]),
+        executor,
+        cfg.naive.batch_size,
+        progress,
+    )
+
+
+def run_resample(
+    run: RunDir,
+    cfg: StudyConfig,
+    executor: Executor,
+    indices,
+    repeats: int,
+    progress: bool = True,
+):
+    """Re-simulate each grid point of ``indices`` ``repeats`` times (keys: point, repetition)."""
+    grid = cfg.grid.build()
+    keys = [(int(i), r) for i in indices for r in range(repeats)]
+    return run_keyed(
+        run,
+        "resample",
+        keys,
+        _grid_task(cfg, grid, "resample"),
+        lambda k: {"index": k[0], "rep": k[1]},
+        lambda r: (r["index"], r["rep"]),
+        executor,
+        max(8, 4 * executor.workers),
+        progress,
+    )
+
+
+def uniform_params(cfg: StudyConfig, grid: ParameterGrid, sample: int) -> dict:
+    """A point drawn uniformly over the grid's box (continuous), for bandwidth selection."""
+    rng = stage_rng(cfg.seed, "bandwidth", sample)
+    values = dict(grid.fixed)
+    for a in grid.axes:
+        values[a.name] = float(rng.uniform(a.lo, a.hi)) if a.steps > 1 else a.lo
+    return values
+
+
+def run_bandwidth_samples(run: RunDir, cfg: StudyConfig, executor: Executor, progress=True):
+    grid = cfg.grid.build()
+    total = cfg.bandwidth.repetitions * cfg.bandwidth.samples
+    keys = [(s,) for s in range(total)]
+
+    def make(sample: int, key: tuple) -> dict:
+        (s,) = key
+        return {
+            "stage": "bandwidth",
+            "sample": s,
+            "params": uniform_params(cfg, grid, s),
+            "seed": episode_seed(cfg.seed, "bandwidth", s),
+        }
+
+    return run_keyed(
+        run,
+        "bandwidth",
+        keys,
+        make,
+        lambda k: {"repetition": k[0] // cfg.bandwidth.samples},
+        lambda r: (r["sample"],),
+        executor,
+        64,
+        progress,
+    )
+
+
+def binomial_ci(successes: np.ndarray, n: np.ndarray, z: float = 1.96):
+    """Binomial mean and normal-approximation half-width (the paper's Table 1 intervals)."""
+    k = np.asarray(successes, dtype=float)
+    n = np.asarray(n, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(n > 0, k / np.maximum(n, 1), math.nan)
+        hw = np.where(n > 0, z * np.sqrt(p * (1 - p) / np.maximum(n, 1)), math.nan)
+    return p, hw
+
+
+def iter_chunks(seq, size: int) -> Iterator:
+    for i in range(0, len(seq), size):
+        yield seq[i : i + size]

@@ -1,0 +1,166 @@
+"""Simulator backends as seen by a study: build once per worker, then run tasks.
+
+A *task* is a small dict (picklable, JSON-able)::
+
+    {"stage": "learn", "sample": 17, "index": 1234, "params": {"x_mm": ..., ...}, "seed": 99}
+
+and its *result* a dict with ``success`` (bool), ``reason`` (str), ``wall_s``, ``worker``
+(process id) and whatever diagnostics the backend gives (plain numbers, short lists).
+
+Backends (``simulator.backend`` in the study config):
+
+* ``drake``: ``pih_drake.sim.EpisodeRunner(scenario)``, built once per worker process
+  (Drake diagrams do not pickle and a build costs seconds), episodes by ``run(params, seed)``.
+  ``pih_drake.sim`` is imported only here, inside the worker, so the study process itself
+  never loads pydrake.
+* ``surrogate``: ``pih_drake.surrogate``, an analytic stand-in (microseconds per episode).
+
+An exception inside an episode is a failure with reason ``sim_error``; it never escapes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from pih_drake.params import ActionParams
+
+
+@dataclass(frozen=True)
+class SimSpec:
+    """Everything a worker needs to build its simulator (picklable).
+
+    Attributes:
+        backend: ``drake`` or ``surrogate``.
+        scenario: scenario YAML path (drake; ``None`` = default cell).
+        sigma_mm: perturbation standard deviation.
+        max_mm: perturbation truncation.
+        cost_s: busy CPU time added per episode (surrogate only; emulates a real simulator).
+    """
+
+    backend: str = "surrogate"
+    scenario: str | None = None
+    sigma_mm: float = 0.35
+    max_mm: float = 0.49
+    cost_s: float = 0.0
+
+    @classmethod
+    def from_config(cls, sim) -> SimSpec:
+        return cls(
+            backend=sim.backend,
+            scenario=sim.scenario,
+            sigma_mm=sim.perturbation.sigma_mm,
+            max_mm=sim.perturbation.max_mm,
+            cost_s=sim.surrogate.cost_s,
+        )
+
+
+def _plain(value: Any) -> Any:
+    """Reduce a diagnostic value to JSON data (None for NaN); None if not representable."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if hasattr(value, "item") and getattr(value, "size", 1) == 1 and callable(value.item):
+        return _plain(value.item())
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)) and len(value) <= 16:
+        return [_plain(v) for v in value]
+    if isinstance(value, dict) and len(value) <= 16:
+        return {str(k): _plain(v) for k, v in value.items()}
+    return None
+
+
+def result_to_dict(result: Any) -> dict:
+    """An EpisodeResult-like object (dataclass, mapping or attributes) as plain data."""
+    if isinstance(result, dict):
+        raw = dict(result)
+    elif dataclasses.is_dataclass(result):
+        raw = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
+    else:
+        raw = {k: v for k, v in vars(result).items() if not k.startswith("_")}
+    out = {}
+    for k, v in raw.items():
+        if k in ("params", "wall_s", "worker"):
+            continue  # the study records these itself
+        p = _plain(v)
+        if p is not None or v is None:
+            out[k] = p
+    success = raw.get("success")
+    out["success"] = bool(success) if isinstance(success, (bool, int)) else False
+    out["reason"] = str(raw.get("reason", "inserted" if out["success"] else "failed"))
+    return out
+
+
+def burn_cpu(seconds: float) -> None:
+    """Busy-wait ``seconds`` of CPU time (not sleep: emulates a compute-bound simulator)."""
+    if seconds <= 0:
+        return
+    end = time.process_time() + seconds
+    x = 0.0
+    while time.process_time() < end:
+        for _ in range(2000):
+            x = x * 0.5 + 1.0
+
+
+class SurrogateSimulator:
+    """The analytic surrogate of ``pih_drake.surrogate``."""
+
+    def __init__(self, spec: SimSpec):
+        from pih_drake import surrogate
+
+        self.spec = spec
+        self.model = surrogate.Surrogate(sigma_mm=spec.sigma_mm, max_mm=spec.max_mm)
+
+    def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
+        burn_cpu(self.spec.cost_s)
+        return result_to_dict(self.model.run(params, seed=seed))
+
+
+class DrakeSimulator:
+    """``pih_drake.sim.EpisodeRunner``, built once."""
+
+    def __init__(self, spec: SimSpec):
+        from pih_drake.sim import EpisodeRunner  # lazily: only worker processes load pydrake
+
+        from pih_drake.scenario import load_scenario
+
+        self.spec = spec
+        scenario = load_scenario(spec.scenario)
+        self.runner = EpisodeRunner(scenario)
+
+    def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
+        if record is not None:
+            return result_to_dict(self.runner.run(params, seed=seed, record=record))
+        return result_to_dict(self.runner.run(params, seed=seed))
+
+
+def build_simulator(spec: SimSpec):
+    """Build the backend of ``spec`` (once per worker process)."""
+    if spec.backend == "drake":
+        return DrakeSimulator(spec)
+    if spec.backend == "surrogate":
+        return SurrogateSimulator(spec)
+    raise ValueError(f"simulator.backend must be drake or surrogate, got {spec.backend!r}")
+
+
+def run_task(sim, task: dict) -> dict:
+    """Run one task on a built simulator; never raises (errors are ``sim_error`` failures)."""
+    t0 = time.perf_counter()
+    try:
+        params = ActionParams(**task["params"])
+        out = sim.run(params, int(task["seed"]), record=task.get("record"))
+    except Exception as e:  # a broken episode must not stop the study
+        msg = f"{type(e).__name__}: {e}".splitlines()[0][:300]
+        out = {"success": False, "reason": "sim_error", "error": msg}
+    out["wall_s"] = time.perf_counter() - t0
+    out["worker"] = os.getpid()
+    out["sample"] = task["sample"]
+    return out

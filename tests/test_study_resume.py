@@ -1,0 +1,199 @@
+"""Resume after SIGKILL: a killed ``learn`` run, resumed, equals an uninterrupted one."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pih_drake.study.__main__ import main
+from pih_drake.study.rundir import RunDir, RunDirError
+from pih_drake.study.runner import load_learn_state
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _study(tmp_path: Path, **over) -> Path:
+    cfg = {
+        "name": "resume",
+        "seed": 11,
+        "iterations": 480,
+        "grid": {
+            "axes": [
+                {"name": "x_mm", "lo": -5, "hi": 5, "steps": 18},
+                {"name": "theta_deg", "lo": 0, "hi": 30, "steps": 12},
+                {"name": "phi_deg", "lo": 0, "hi": 45, "steps": 3},
+            ]
+        },
+        "learner": {"bandwidth": [0.39, 1.82, 15.0], "batch_size": 4, "checkpoint_every": 7},
+        "simulator": {"backend": "surrogate", "surrogate": {"cost_s": 0.002}},
+        "execution": {"executor": "local", "workers": 1},
+        "resample": {"candidates": 3, "repeats": 5},
+        "report": {"replays": False},
+    }
+    cfg.update(over)
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def _key_rows(run_dir: Path, stage: str = "learn"):
+    rows = RunDir(run_dir).log(stage).read()
+    return [
+        (r["sample"], r["batch"], r["index"], r["seed"], r["success"], r["candidates"])
+        for r in rows
+    ]
+
+
+def _final_estimate(run_dir: Path):
+    run, cfg = RunDir.open(run_dir)
+    learner, _ = load_learn_state(run, cfg, cfg.grid.build())
+    return learner.estimate()
+
+
+def _lines(path: Path) -> int:
+    return path.read_bytes().count(b"\n") if path.exists() else 0
+
+
+def test_sigkilled_learn_run_resumes_to_the_uninterrupted_result(tmp_path):
+    study = _study(tmp_path)
+    ref = tmp_path / "ref"
+    assert (
+        main(
+            [
+                "learn",
+                "--config",
+                str(study),
+                "--executor",
+                "inline",
+                "--out",
+                str(ref),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+
+    run = tmp_path / "killed"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [
+        sys.executable,
+        "-m",
+        "pih_drake.study",
+        "learn",
+        "--config",
+        str(study),
+        "--out",
+        str(run),
+        "--no-progress",
+    ]
+    for target in (120, 300):  # kill twice, at two moments of the run
+        proc = subprocess.Popen(
+            cmd if target == 120 else [*cmd[:4], "--resume", str(run), "--no-progress"],
+            env=env,
+            cwd=ROOT,
+        )
+        deadline = time.monotonic() + 60
+        while _lines(run / "learn.jsonl") < target and proc.poll() is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        assert proc.returncode == -signal.SIGKILL
+    n_killed = _lines(run / "learn.jsonl")
+    assert 300 <= n_killed < 480
+    assert RunDir(run).read_meta()["stages"]["learn"]["status"] == "running"
+
+    # a torn write as if killed mid-append: half a row without newline
+    with open(run / "learn.jsonl", "ab") as f:
+        f.write(b'{"sample": 999, "batch"')
+    done = subprocess.run([*cmd[:4], "--resume", str(run), "--no-progress"], env=env, cwd=ROOT)
+    assert done.returncode == 0
+
+    rows_ref, rows_run = _key_rows(ref), _key_rows(run)
+    assert len(rows_run) == 480
+    assert [r[0] for r in rows_run] == list(range(480))  # nothing lost or duplicated
+    assert rows_run == rows_ref
+    m_ref, h_ref = _final_estimate(ref)
+    m_run, h_run = _final_estimate(run)
+    np.testing.assert_array_equal(m_ref, m_run)
+    np.testing.assert_array_equal(h_ref, h_run)
+    res = [
+        (r["index"], r["rep"], r["seed"], r["success"]) for r in RunDir(run).log("resample").read()
+    ]
+    res_ref = [
+        (r["index"], r["rep"], r["seed"], r["success"]) for r in RunDir(ref).log("resample").read()
+    ]
+    assert res == res_ref and len(res) == 15
+    assert (run / "report.md").is_file() and (run / "progress.png").is_file()
+    sessions = RunDir(run).read_meta()["sessions"]
+    assert len(sessions) == 3 and sessions[-1]["status"] == "done"
+
+
+def test_resume_of_a_finished_run_changes_nothing(tmp_path):
+    study = _study(tmp_path, iterations=40)
+    run = tmp_path / "run"
+    assert (
+        main(
+            [
+                "learn",
+                "--config",
+                str(study),
+                "--executor",
+                "inline",
+                "--out",
+                str(run),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    before = (run / "learn.jsonl").read_bytes()
+    assert main(["learn", "--resume", str(run), "--executor", "inline", "--no-progress"]) == 0
+    assert (run / "learn.jsonl").read_bytes() == before
+
+
+def test_resume_with_more_iterations_extends_the_run_identically(tmp_path):
+    study = _study(tmp_path, iterations=40)
+    run, ref = tmp_path / "run", tmp_path / "ref"
+    args = ["--executor", "inline", "--no-progress"]
+    assert main(["learn", "--config", str(study), "--out", str(run), *args]) == 0
+    assert main(["learn", "--resume", str(run), "--iterations", "80", *args]) == 0
+    assert (
+        main(["learn", "--config", str(study), "--iterations", "80", "--out", str(ref), *args]) == 0
+    )
+    assert _key_rows(run) == _key_rows(ref)
+    assert yaml.safe_load((run / "config.yaml").read_text())["iterations"] == 80
+
+
+def test_resume_refuses_a_log_that_does_not_match_the_learner(tmp_path):
+    study = _study(tmp_path, iterations=40)
+    run = tmp_path / "run"
+    assert (
+        main(
+            [
+                "learn",
+                "--config",
+                str(study),
+                "--executor",
+                "inline",
+                "--out",
+                str(run),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    rows = [json.loads(line) for line in (run / "learn.jsonl").read_text().splitlines()]
+    rows[5]["index"] = (rows[5]["index"] + 1) % 648  # as if the code had changed
+    (run / "learn.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (run / "learn.ckpt").unlink()
+    opened, cfg = RunDir.open(run)
+    with pytest.raises(RunDirError, match="other points than logged"):
+        load_learn_state(opened, cfg, cfg.grid.build())
