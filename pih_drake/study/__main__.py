@@ -23,6 +23,8 @@ import time
 from pathlib import Path
 
 from pih_drake.config import ConfigError
+from pih_drake.study.executors import ExecutorError
+from pih_drake.study.rundir import RunDirError
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -401,6 +403,9 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except (ExecutorError, RunDirError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

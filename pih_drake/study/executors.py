@@ -336,14 +336,17 @@ class DaskExecutor(Executor):
 
     name = "dask"
 
-    def __init__(self, spec: SimSpec, scheduler: str, timeout_s: float = 30.0):
+    def __init__(self, spec: SimSpec, scheduler: str, timeout_s: float = 10.0):
         from distributed import Client
 
         self.spec = spec
         try:
             self.client = Client(scheduler, timeout=timeout_s, set_as_default=False)
         except OSError as e:
-            raise ExecutorError(f"cannot reach Dask scheduler {scheduler}: {e}") from None
+            from pih_drake.config import ConfigError
+
+            why = str(e).splitlines()[0] if str(e) else type(e).__name__
+            raise ConfigError(f"execution.scheduler: cannot reach {scheduler} ({why})") from None
         # Build once per worker at join time; tasks also build lazily if the plugin missed one.
         self.client.register_plugin(_make_plugin(spec))
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
@@ -356,7 +359,7 @@ class DaskExecutor(Executor):
             for i, t in enumerate(tasks)
         }
         results: list[dict | None] = [None] * len(tasks)
-        for fut in as_completed(list(futures)):
+        for fut in as_completed(list(futures), loop=self.client.loop):
             i = futures[fut]
             try:
                 r = fut.result()

@@ -1,0 +1,182 @@
+"""Bad command lines and configs: exit code 2, one line naming the field, nothing written."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pih_drake.study.__main__ import main
+from pih_drake.study.config import ConfigError, load_study
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(tmp_path: Path, data) -> Path:
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data) if not isinstance(data, str) else data)
+    return p
+
+
+def _run(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    return code, err
+
+
+@pytest.mark.parametrize(
+    ("data", "needle"),
+    [
+        (
+            {"iterations": 10, "learner": {"bandwith": [1, 1, 1]}},
+            "learner.bandwith is not a known key",
+        ),
+        ({"iterations": "many"}, "iterations must be an integer"),
+        ({"iterations": 0}, "iterations must be in [1,"),
+        ({"learner": {"representation": "gp"}}, "learner.representation must be one of"),
+        ({"learner": {"bandwidth": [0.2, 0.9]}}, "learner.bandwidth must have 3 values"),
+        ({"learner": {"bandwidth": [0.2, -0.9, 8]}}, "learner.bandwidth values must be > 0"),
+        ({"execution": {"workers": 0}}, "execution.workers must be in [1, 256]"),
+        ({"execution": {"executor": "dask"}}, "execution.scheduler is required"),
+        ({"simulator": {"perturbation": {"sigma_mm": -1}}}, "perturbation.sigma_mm must be in"),
+        (
+            {"grid": {"axes": [{"name": "x_mm", "lo": -9, "hi": 5, "steps": 3}]}},
+            "x_mm.lo must be in [-5, 5]",
+        ),
+        (
+            {"simulator": {"scenario": "/nonexistent/cell.yaml"}},
+            "simulator.scenario: file not found",
+        ),
+        ("iterations: [1, 2\n", "invalid YAML at line"),
+    ],
+)
+def test_bad_config_exits_2_with_one_line_naming_the_field(tmp_path, capsys, data, needle):
+    cfg = _write(tmp_path, data)
+    out = tmp_path / "runs"
+    code, err = _run(capsys, ["learn", "--config", str(cfg), "--out", str(out / "r")])
+    assert code == 2
+    assert len(err) == 1 and needle in err[0], err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["learn", "--workers", "two"], "argument --workers: invalid int value: 'two'"),
+        (
+            ["learn", "--workers", "0"],
+            "execution.workers must be in [1, 256], got 0 (set by --workers)",
+        ),
+        (["learn", "--representation", "gp"], "argument --representation: invalid choice"),
+        (
+            ["learn", "--iterations", "-5"],
+            "iterations must be in [1, 100000000], got -5 (set by --iterations)",
+        ),
+        (["learn", "--frobnicate"], "unrecognized arguments: --frobnicate"),
+        (["explode"], "invalid choice: 'explode'"),
+        (
+            ["learn", "--config", "/nonexistent/study.yaml"],
+            "config file not found: /nonexistent/study.yaml",
+        ),
+        (["learn", "--resume", "/nonexistent/run"], "is not a pih_drake run directory"),
+        (
+            ["learn", "--executor", "dask", "--scheduler", "localhost"],
+            "execution.scheduler must look like tcp://HOST:PORT",
+        ),
+        (["replay", "--params", "9", "0", "0"], "--params: x_mm must be in [-5, 5], got 9.0"),
+        (["replay"], "replay needs either RUN_DIR or --params"),
+        (["naive", "--points", "1,x"], "--points must be comma-separated integers"),
+        (["naive", "--points", "1,99999"], "naive.points[1] must be in [0, 4024], got 99999"),
+    ],
+)
+def test_bad_command_line_exits_2_with_one_line(tmp_path, capsys, monkeypatch, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    code, err = _run(
+        capsys,
+        [*argv, "--simulator", "surrogate"]
+        if argv[0] in ("learn", "naive") and "--config" not in argv
+        else argv,
+    )
+    assert code == 2
+    assert len(err) == 1 and needle in err[0], err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_unwritable_output_folder_exits_2_and_writes_nothing(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    code, err = _run(capsys, ["learn", "--simulator", "surrogate", "--out", str(blocker / "run")])
+    assert (
+        code == 2 and len(err) == 1 and "output.run_dir" in err[0] and "is not a folder" in err[0]
+    )
+    cfg = _write(
+        tmp_path, {"output": {"root": str(blocker / "runs")}, "simulator": {"backend": "surrogate"}}
+    )
+    code, err = _run(capsys, ["learn", "--config", str(cfg)])
+    assert code == 2 and len(err) == 1 and "output.root" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml", "file"]
+
+
+def test_existing_run_dir_is_not_overwritten(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "precious.txt").write_text("keep")
+    code, err = _run(capsys, ["learn", "--simulator", "surrogate", "--out", str(run)])
+    assert code == 2 and "exists and is not empty" in err[0]
+    assert [p.name for p in run.iterdir()] == ["precious.txt"]
+
+
+def test_resume_refuses_to_change_the_config(tmp_path, capsys):
+    cfg = _write(
+        tmp_path,
+        {
+            "iterations": 8,
+            "simulator": {"backend": "surrogate"},
+            "execution": {"executor": "inline"},
+            "resample": {"repeats": 0},
+            "report": {"replays": False},
+        },
+    )
+    run = tmp_path / "run"
+    assert main(["learn", "--config", str(cfg), "--out", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    before = (run / "learn.jsonl").read_bytes()
+    code, err = _run(capsys, ["learn", "--resume", str(run), "--seed", "3"])
+    assert code == 2 and len(err) == 1 and "--seed cannot change when resuming" in err[0]
+    code, err = _run(capsys, ["naive", "--resume", str(run)])
+    assert code == 2 and "is a learn run, not naive" in err[0]
+    assert (run / "learn.jsonl").read_bytes() == before
+
+
+def test_defaults_are_the_paper_study():
+    cfg = load_study()
+    assert cfg.iterations == 3000 and cfg.learner.representation == "kde"
+    assert cfg.learner.bandwidth == (0.20, 0.93, 8.18)
+    assert len(cfg.grid.build()) == 4025
+    assert (cfg.resample.candidates, cfg.resample.repeats) == (10, 500)
+    assert (cfg.simulator.perturbation.sigma_mm, cfg.simulator.perturbation.max_mm) == (0.35, 0.49)
+
+
+def test_overrides_are_typed_like_file_values():
+    with pytest.raises(ConfigError, match="execution.workers must be an integer"):
+        load_study(None, {"execution.workers": "2"})
+
+
+def test_help_and_bad_command_in_a_real_process(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "pih_drake.study", "learn", "--help"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and "--resume RUN_DIR" in r.stdout
+    r = subprocess.run(
+        [sys.executable, "-m", "pih_drake.study", "learn", "--seed", "x"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin"},
+    )
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--seed" in r.stderr
+    assert list(tmp_path.iterdir()) == []
