@@ -128,9 +128,8 @@ class DrakeSimulator:
     """``pih_drake.sim.EpisodeRunner``, built once."""
 
     def __init__(self, spec: SimSpec):
-        from pih_drake.sim import EpisodeRunner  # lazily: only worker processes load pydrake
-
         from pih_drake.scenario import load_scenario
+        from pih_drake.sim import EpisodeRunner  # lazily: only worker processes load pydrake
 
         self.spec = spec
         scenario = load_scenario(spec.scenario)
