@@ -117,6 +117,11 @@ class Representation:
             self._cache = (mean, hw)
         return self._cache
 
+    def support(self) -> np.ndarray:
+        """Evidence per point (here: the number of outcomes there), shape (G,)."""
+        self._require_bound()
+        return self.n.copy()
+
     # --- hooks -----------------------------------------------------------------------
     def _reset_sums(self) -> None:
         pass

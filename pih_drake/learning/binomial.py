@@ -24,13 +24,12 @@ def wilson_interval(n: np.ndarray, s: np.ndarray, z: float = Z_95) -> tuple[np.n
     """
     n = np.asarray(n, dtype=float)
     s = np.asarray(s, dtype=float)
+    # eqs. 3 and 4 multiplied through by n: stable down to n -> 0 (fractional n_eff)
     has = n > 0
-    n_safe = np.where(has, n, 1.0)
-    mu_na = s / n_safe  # eq. 2
-    z2n = z * z / n_safe
-    denom = 1.0 + z2n
-    mean = (mu_na + 0.5 * z2n) / denom  # eq. 3
-    hw = z * np.sqrt(np.maximum(mu_na * (1.0 - mu_na), 0.0) / n_safe + 0.25 * z2n / n_safe) / denom
+    spread = np.where(has, np.maximum(s * (n - s), 0.0) / np.where(has, n, 1.0), 0.0)
+    denom = n + z * z
+    mean = (s + 0.5 * z * z) / denom
+    hw = z * np.sqrt(spread + 0.25 * z * z) / denom
     mean = np.where(has, mean, NO_INFO_MEAN)
     hw = np.where(has, hw, NO_INFO_HALF_WIDTH)
     return mean, hw

@@ -24,6 +24,7 @@ def separated_best(
     separation: int = 2,
     axes: Sequence[str] = SEPARATION_AXES,
     exclude_border: bool = True,
+    support: np.ndarray | None = None,
 ) -> np.ndarray:
     """The ``k`` best points by ``mean``, no two close together, none on the border.
 
@@ -43,7 +44,8 @@ def separated_best(
     mean = np.asarray(mean, dtype=float)
     hw = np.zeros_like(mean) if half_width is None else np.asarray(half_width, dtype=float)
     present = [d for d, a in enumerate(grid.axes) if a.name in axes]
-    order = np.lexsort((np.arange(mean.size), hw, -mean))
+    sup = np.zeros_like(mean) if support is None else np.asarray(support, dtype=float)
+    order = np.lexsort((np.arange(mean.size), -sup, hw, -mean))
     if exclude_border:
         border = grid.on_border([grid.axes[d].name for d in present])
         order = order[~border[order]]

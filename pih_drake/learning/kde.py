@@ -135,7 +135,9 @@ def kde_interval(
         max_half_width: cap of the half-width.
         interval: ``"paper"``: eq. 6 and eq. 8 with the density. ``"wilson"``: the Wilson
             score interval (eqs. 3, 4) of the eq. 6 estimate at the effective sample size
-            ``2^(D/2) E`` of eq. 8 (no zero widths where all nearby outcomes agree).
+            ``2^(D/2) E`` of eq. 8 (no zero widths where all nearby outcomes agree; an
+            unexplored point gets Wilson's own limit 0.5 +- 0.5; ``min_support`` and
+            ``max_half_width`` are not used).
     """
     E = np.asarray(E, dtype=float)
     S = np.asarray(S, dtype=float)
@@ -147,7 +149,9 @@ def kde_interval(
         hw = z * np.sqrt(mu * (1.0 - mu) / np.where(supported, n_eff, 1.0))
         mean = mu
     elif interval == "wilson":
-        mean, hw = wilson_interval(n_eff * supported, mu * n_eff * supported, z)
+        # continuous down to E = 0, where it is 0.5 +- 0.5: no support threshold needed
+        mu = np.clip(S / np.where(E > 0, E, 1.0), 0.0, 1.0)
+        return wilson_interval(n_eff, mu * n_eff, z)
     else:
         raise ParameterError(f"interval must be one of {INTERVALS}, got {interval!r}")
     mean = np.where(supported, mean, NO_INFO_MEAN)
@@ -220,6 +224,11 @@ class KDERepresentation(Representation):
         """Read-only views of ``(E, S)``."""
         self._require_bound()
         return self._E.view(), self._S.view()
+
+    def support(self) -> np.ndarray:
+        """Kernel weight sum ``E`` per point (a sample at the point counts 1)."""
+        self._require_bound()
+        return self._E.copy()
 
     def refit(self) -> None:
         """Recompute the sums from the per-point counts in one separable pass."""

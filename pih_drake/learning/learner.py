@@ -109,10 +109,12 @@ class EliminationLearner:
         """Top-k points by regression value, separated, away from the border.
 
         The paper's rule: no two within ``separation`` grid steps in both x and theta
-        (phi unconstrained); points on the x or theta border are skipped.
+        (phi unconstrained); points on the x or theta border are skipped. Ties in the
+        mean go to the narrower interval, then to the point with more evidence.
         """
         mean, hw = self.estimate()
-        return separated_best(self.grid, mean, hw, k=k, separation=separation)
+        sup = self.representation.support()
+        return separated_best(self.grid, mean, hw, k=k, separation=separation, support=sup)
 
     # --- ask / tell ----------------------------------------------------------------------
     def ask(self, n: int | None = None):
@@ -130,22 +132,19 @@ class EliminationLearner:
             c = np.cumsum(w)
             pos = int(np.searchsorted(c, self.rng.random() * c[-1], side="right"))
             return int(cand[min(pos, cand.size - 1)])
-        if n >= cand.size:
-            chosen = cand[self.rng.permutation(cand.size)]
-            if n > cand.size:
-                mean, _ = self.estimate()
-                rest = np.flatnonzero(~mask)
-                order = np.argsort(-(mean[rest] + hw[rest]), kind="stable")
-                chosen = np.concatenate([chosen, rest[order[: n - cand.size]]])
-            return chosen.astype(np.int64)
         # Efraimidis-Spirakis: the n smallest Exp(1)/w keys are a weighted draw without
         # replacement; zero-weight points come last, in random order.
         keys = self.rng.exponential(size=cand.size)
         with np.errstate(divide="ignore"):
             keys = np.where(w > 0, keys / np.where(w > 0, w, 1.0), np.inf)
         ties = self.rng.random(cand.size)
-        order = np.lexsort((ties, keys))
-        return cand[order[:n]].astype(np.int64)
+        chosen = cand[np.lexsort((ties, keys))[:n]]
+        if n > cand.size:
+            mean, _ = self.estimate()
+            rest = np.flatnonzero(~mask)
+            order = np.argsort(-(mean[rest] + hw[rest]), kind="stable")
+            chosen = np.concatenate([chosen, rest[order[: n - cand.size]]])
+        return chosen.astype(np.int64)
 
     def tell(self, indices: Any, outcomes: Any) -> None:
         """Record one outcome (int index, bool) or arrays of them, in order."""
