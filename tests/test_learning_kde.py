@@ -153,3 +153,16 @@ def test_bad_bandwidths_are_rejected_naming_the_axis():
         KDERepresentation(bandwidth={"x_mm": 0.2, "theta_deg": 1.0}).bind(g)
     with pytest.raises(ParameterError, match="interval must be one of"):
         KDERepresentation(interval="exact")
+
+
+def test_batch_fit_equals_incremental_updates():
+    g = grid3()
+    idx, out = random_data(g, 400, 5)
+    a = KDERepresentation(bandwidth=(0.5, 2.0, 15.0)).bind(g)
+    b = KDERepresentation(bandwidth=(0.5, 2.0, 15.0)).bind(g)
+    a.update(idx[:100], out[:100])
+    a.fit(idx[100:], out[100:])
+    b.update(idx, out)
+    np.testing.assert_array_equal(a.n, b.n)
+    np.testing.assert_allclose(a.estimate()[0], b.estimate()[0], atol=1e-12)
+    np.testing.assert_allclose(a.estimate()[1], b.estimate()[1], atol=1e-12)

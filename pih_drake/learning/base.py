@@ -28,6 +28,12 @@ def as_index_outcome(grid_size: int, indices: Any, outcomes: Any) -> tuple[np.nd
         ParameterError: an index outside ``[0, grid_size - 1]``, an outcome that is not
             0/1/bool, or lengths that do not match.
     """
+    if isinstance(indices, (int, np.integer)) and isinstance(
+        outcomes, (bool, np.bool_, int, np.integer)
+    ):  # fast path for the single ask/tell of a learning loop
+        i, o1 = int(indices), float(outcomes)
+        if 0 <= i < grid_size and o1 in (0.0, 1.0):
+            return np.array([i], dtype=np.int64), np.array([o1])
     idx = np.atleast_1d(np.asarray(indices))
     out = np.atleast_1d(np.asarray(outcomes))
     if idx.ndim != 1 or out.ndim != 1:
@@ -100,12 +106,36 @@ class Representation:
         """Add one outcome or arrays of outcomes (True/1 = success) at grid indices."""
         grid = self._require_bound()
         idx, o = as_index_outcome(len(grid), indices, outcomes)
-        for i, oi in zip(idx.tolist(), o.tolist()):
+        self._update_checked(idx.tolist(), o.tolist())
+
+    def _update_checked(self, idx: list[int], outcomes: list[float]) -> None:
+        for i, oi in zip(idx, outcomes):
             self.n[i] += 1.0
             self.s[i] += oi
             self._add(i, oi)
         self._cache = None
         self.version += 1
+
+    def fit(self, indices: Any, outcomes: Any) -> None:
+        """Add many outcomes at once (e.g. a prior data set).
+
+        Same result as :meth:`update` up to rounding, but subclasses may use a faster
+        batch path (the KDE smooths the counts in one separable pass instead of adding
+        one kernel column per outcome). Use :meth:`update` where bitwise reproducibility
+        of a sequence matters.
+        """
+        grid = self._require_bound()
+        idx, o = as_index_outcome(len(grid), indices, outcomes)
+        dn = np.bincount(idx, minlength=len(grid)).astype(float)
+        ds = np.bincount(idx, weights=o, minlength=len(grid))
+        self.n += dn
+        self.s += ds
+        self._add_counts(dn, ds)
+        self._cache = None
+        self.version += 1
+
+    def _add_counts(self, dn: np.ndarray, ds: np.ndarray) -> None:
+        pass
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(mean, half_width)``, two read-only arrays of shape (G,)."""

@@ -141,21 +141,25 @@ def kde_interval(
     """
     E = np.asarray(E, dtype=float)
     S = np.asarray(S, dtype=float)
-    n_eff = 2.0 ** (0.5 * dim) * E
-    supported = E >= min_support
-    e_safe = np.where(supported, E, 1.0)
-    mu = np.clip(S / e_safe, 0.0, 1.0)
-    if interval == "paper":
-        hw = z * np.sqrt(mu * (1.0 - mu) / np.where(supported, n_eff, 1.0))
-        mean = mu
-    elif interval == "wilson":
+    c = 2.0 ** (0.5 * dim)
+    if interval == "wilson":
         # continuous down to E = 0, where it is 0.5 +- 0.5: no support threshold needed
         mu = np.clip(S / np.where(E > 0, E, 1.0), 0.0, 1.0)
+        n_eff = c * E
         return wilson_interval(n_eff, mu * n_eff, z)
-    else:
+    if interval != "paper":
         raise ParameterError(f"interval must be one of {INTERVALS}, got {interval!r}")
-    mean = np.where(supported, mean, NO_INFO_MEAN)
-    hw = np.where(supported, np.minimum(hw, max_half_width), max_half_width)
+    supported = E >= min_support
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = S / E  # NaN/inf where E == 0: replaced below
+        np.clip(mu, 0.0, 1.0, out=mu)
+        hw = mu * (1.0 - mu)
+        hw /= E
+        np.sqrt(hw, out=hw)
+        hw *= z / np.sqrt(c)
+    np.minimum(hw, max_half_width, out=hw)
+    mean = np.where(supported, mu, NO_INFO_MEAN)
+    hw = np.where(supported, hw, max_half_width)
     return mean, hw
 
 
@@ -203,6 +207,7 @@ class KDERepresentation(Representation):
             self.h = resolve_bandwidth(grid, self.bandwidth)
             self.tables = axis_kernel_tables(grid, self.h)
             self.dim = kernel_dimension(grid)
+            self._shape = grid.shape
         return self
 
     def _reset_sums(self) -> None:
@@ -211,10 +216,14 @@ class KDERepresentation(Representation):
         self._S = np.zeros(g)
 
     def _add(self, index: int, outcome: float) -> None:
-        col = kernel_column(self.tables, np.unravel_index(index, self.grid.shape))
+        col = kernel_column(self.tables, np.unravel_index(index, self._shape))
         self._E += col
         if outcome:
             self._S += col
+
+    def _add_counts(self, dn: np.ndarray, ds: np.ndarray) -> None:
+        self._E += separable_smooth(self.grid, self.tables, dn)
+        self._S += separable_smooth(self.grid, self.tables, ds)
 
     def _extra_arrays(self) -> dict[str, np.ndarray]:
         return {"E": self._E, "S": self._S}

@@ -151,7 +151,7 @@ class EliminationLearner:
         idx, out = as_index_outcome(len(self.grid), indices, outcomes)
         for i, o in zip(idx.tolist(), out.tolist()):
             n_cand = self.n_candidates
-            self.representation.update(i, o)
+            self.representation._update_checked([i], [o])
             self._history.append(n_cand, i, bool(o))
 
     @property
