@@ -12,20 +12,27 @@ Pure numpy + the analytic surrogate (pih_drake.surrogate); no Drake. Figures go 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from pih_drake.learning import (
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+
+from pih_drake.learning import (  # noqa: E402
     EliminationLearner,
     KDERepresentation,
     NaiveSampling,
     WilsonRepresentation,
     figure4_metrics,
 )
-from pih_drake.learning.bandwidth import select_bandwidth, select_bandwidth_repeated
-from pih_drake.params import GridAxis, ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator, full_points
+from pih_drake.learning.bandwidth import (  # noqa: E402
+    select_bandwidth,
+    select_bandwidth_repeated,
+)
+from pih_drake.params import GridAxis, ParameterGrid  # noqa: E402
+from pih_drake.surrogate import SurrogateSimulator, full_points  # noqa: E402
 
 SUR = SurrogateSimulator()
 

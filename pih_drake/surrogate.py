@@ -64,9 +64,9 @@ class SurrogateSimulator:
     clearance_mm: float = 0.4
     pipe_radius_mm: float = 6.0
     k_y: float = 0.5
-    k_low_mm: float = 0.6
-    k_up_mm: float = 4.0
-    k_v_mm: float = 0.6
+    k_low_mm: float = 1.5
+    k_up_mm: float = 8.0
+    k_v_mm: float = 1.0
     sigma_mm: float = 0.35
     max_mm: float = 0.49
 

@@ -41,6 +41,7 @@ def test_kde_reaches_90_percent_rolling_success_well_before_wilson(seed, truth):
     assert mw["to_90"] is None  # Wilson has not got there within the same budget
     assert mk["to_lt_2000"] < 800 and (mw["to_lt_2000"] is None or mw["to_lt_2000"] > 2000)
     assert truth[kde.best(k=10)[0]] >= 0.99
-    # the final candidate set is small and mostly good
+    assert np.all(truth[kde.best(k=10)] >= 0.95)
+    # the final candidate set is a fraction of the grid and mostly good
     cand = kde.candidates()
-    assert cand.size < 600 and np.median(truth[cand]) > 0.9
+    assert cand.size < 1000 and np.median(truth[cand]) > 0.95

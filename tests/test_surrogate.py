@@ -45,17 +45,17 @@ def test_landscape_straight_push_partial_tilted_band_certain_gross_miss_fails(tr
     mi = g.multi_index(np.arange(len(g)))
     tilted = (g.points[:, 1] >= 15) & (mi[:, 2] <= 1)
     assert truth[tilted].max() > 1 - 1e-9
-    assert truth[g.points[:, 1] < 5].max() < 0.9  # near-straight pushes never get there
+    assert truth[g.points[:, 1] == 0].max() < 0.75  # a straight push never gets there
     assert truth[g.nearest_index([4, 15, 0])] == 0.0 and truth[g.nearest_index([-5, 0, 0])] == 0.0
     # most of the space fails (gross misses), a small region is >= 99 %
-    assert np.mean(truth < 0.01) > 0.7 and 0.01 < np.mean(truth >= 0.99) < 0.1
+    assert np.mean(truth < 0.01) > 0.5 and 0.05 < np.mean(truth >= 0.99) < 0.25
 
 
 def test_steep_approach_relative_to_tilt_loses_capture(truth):
     g = ParameterGrid.paper()
     t = truth.reshape(g.shape)
-    # at theta ~ 14 deg, the best over x drops from phi 0 to phi 45
-    assert t[:, 10, 4].max() < t[:, 10, 0].max() - 0.05
+    # at theta ~ 5.5 deg, the best over x drops from phi 0 to phi 45
+    assert t[:, 4, 4].max() < t[:, 4, 0].max() - 0.1
 
 
 def test_simulate_is_deterministic_per_seed_and_accepts_several_param_forms():

@@ -150,7 +150,7 @@ def kde_interval(
     if interval != "paper":
         raise ParameterError(f"interval must be one of {INTERVALS}, got {interval!r}")
     supported = E >= min_support
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         mu = S / E  # NaN/inf where E == 0: replaced below
         np.clip(mu, 0.0, 1.0, out=mu)
         hw = mu * (1.0 - mu)
