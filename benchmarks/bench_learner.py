@@ -140,7 +140,7 @@ def fmt(v, budget):
     return f"{v}" if v is not None else f"> {budget}"
 
 
-def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
+def bench_comparison(seeds, budget_kde, budget_ws, budget_naive, plot=None):
     g = ParameterGrid.paper()
     pts = full_points(g)
     truth = SUR.true_probability_on_grid(g)
@@ -153,7 +153,7 @@ def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
         f"   surrogate: mean true success over the grid {truth.mean():.3f};"
         f" {np.mean(truth >= 0.99) * 100:.1f} % of points >= 0.99"
     )
-    rows = []
+    histories = {}
     for seed in seeds:
         for name, make, budget in [
             ("KDE", lambda s: EliminationLearner(g, KDERepresentation(), rng=s), budget_kde),
@@ -178,25 +178,55 @@ def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
             else:
                 best_txt = ""
             cand = learner.candidates().size
-            rows.append((name, seed, m, budget))
+            if seed == seeds[0]:
+                histories[name] = learner.history
             print(
                 f"   seed {seed} {name:20s} 80%: {fmt(m['to_80'], budget):>7s}"
                 f"  90%: {fmt(m['to_90'], budget):>7s}  <2000: {fmt(m['to_lt_2000'], budget):>7s}"
                 f"  candidates at {budget}: {cand:5d}  {best_txt}  ({wall:.1f} s)"
             )
+    if plot:
+        plot_figure4(histories, plot)
+
+
+def plot_figure4(histories, path):
+    """The paper's Figure 4 for the first seed: candidates left and rolling success."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in ("Wilson", "KDE", "KDE-wilson-interval") if n in histories]
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.6 * len(names)))
+    for ax, name in zip(np.atleast_1d(axes), names):
+        h = histories[name]
+        it = np.arange(1, len(h) + 1)
+        ax.plot(it, h.n_candidates, color="tab:blue", label="points in consideration")
+        ax.set_ylabel("candidates", color="tab:blue")
+        ax.set_ylim(0, 4100)
+        ax2 = ax.twinx()
+        ax2.plot(it, 100 * h.rolling_success(150), color="tab:red", lw=0.8)
+        ax2.set_ylabel("success, last 150 [%]", color="tab:red")
+        ax2.set_ylim(0, 100)
+        ax.set_title(f"{name} (surrogate)")
+        ax.set_xlabel("iteration")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"   Figure 4 written to {path}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one seed, smaller budgets")
+    ap.add_argument("--plot", metavar="PNG", help="also draw the paper's Figure 4 (first seed)")
     args = ap.parse_args()
     bench_paper_grid()
     bench_scaling()
     bench_cv()
     if args.quick:
-        bench_comparison([0], 3000, 20000, 8050)
+        bench_comparison([0], 3000, 20000, 8050, plot=args.plot)
     else:
-        bench_comparison([0, 1, 2], 3000, 20000, 20000)
+        bench_comparison([0, 1, 2], 3000, 20000, 20000, plot=args.plot)
 
 
 if __name__ == "__main__":

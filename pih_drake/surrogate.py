@@ -31,8 +31,9 @@ compliance direction is ``e = x - x* + u cos theta``; the episode succeeds when
 
 with the radial clearance ``c`` = 0.4 mm and the pipe radius ``r`` = 6 mm. So a straight
 push (x = 0, theta = 0) succeeds only when the perturbation is within the clearance
-(about 60 %), a band of tilted insertions (theta >~ 18 deg, x near x*) succeeds always,
-and gross misses fail.
+(68 %), a wedge of tilted insertions (theta >~ 10 deg, x near x*) succeeds every time,
+and gross misses fail. On the paper's grid: 12.6 % of the points have p = 1, 15.5 %
+p >= 0.99, 63 % p < 0.01, mean 0.27.
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ class SurrogateSimulator:
         For fixed ``v`` the success set in ``u`` is an interval, whose probability is a
         difference of normal CDFs; ``v`` is integrated by Gauss-Legendre quadrature (with
         ``v = C_v sin t`` when the ellipse ends inside the truncation, to remove the square
-        root singularity). Accurate to about 1e-6 with the default nodes.
+        root singularity). Accurate to about 3e-5 with the default nodes (the clipped u-bounds
+        have kinks in v), checked against 800 nodes and Monte Carlo in the tests.
         """
         e0, c, lo, up, cv = self._window(points)
         m, sd = self.max_mm, self.sigma_mm
