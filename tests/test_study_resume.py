@@ -159,17 +159,17 @@ def test_resume_of_a_finished_run_changes_nothing(tmp_path):
     assert (run / "learn.jsonl").read_bytes() == before
 
 
-def test_resume_with_more_iterations_extends_the_run_identically(tmp_path):
+def test_resume_with_more_iterations_extends_the_run(tmp_path):
     study = _study(tmp_path, iterations=40)
-    run, ref = tmp_path / "run", tmp_path / "ref"
+    run = tmp_path / "run"
     args = ["--executor", "inline", "--no-progress"]
     assert main(["learn", "--config", str(study), "--out", str(run), *args]) == 0
+    first = _key_rows(run)
     assert main(["learn", "--resume", str(run), "--iterations", "80", *args]) == 0
-    assert (
-        main(["learn", "--config", str(study), "--iterations", "80", "--out", str(ref), *args]) == 0
-    )
-    assert _key_rows(run) == _key_rows(ref)
+    rows = _key_rows(run)
+    assert rows[:40] == first and [r[0] for r in rows] == list(range(80))
     assert yaml.safe_load((run / "config.yaml").read_text())["iterations"] == 80
+    assert len(RunDir(run).log("resample").read()) >= 15  # earlier re-samples kept
 
 
 def test_resume_refuses_a_log_that_does_not_match_the_learner(tmp_path):

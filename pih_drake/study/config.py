@@ -72,8 +72,10 @@ class LearnerConfig:
             (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg).
         z: confidence quantile of the intervals (1.96 = 95 %).
         batch_size: outcomes per learner round (``ask(batch_size)``). ``null`` resolves to
-            twice the number of workers when the run starts and is then frozen into the run's
-            resolved config, so a resumed run asks exactly the same batches.
+            twice ``execution.workers`` when the run starts and is then frozen into the run's
+            resolved config, so a resumed run asks exactly the same batches (whatever
+            ``--workers`` it is resumed with). For a Dask cluster set ``execution.workers``
+            to the cluster's total worker threads, or set the batch size.
         rolling_window: iterations of the rolling success rate (paper: 150).
         checkpoint_every: write the learner checkpoint every this many batches.
     """
@@ -425,8 +427,7 @@ def resolve(cfg: StudyConfig) -> StudyConfig:
     """Freeze the choices made at start: the batch size, absolute file paths."""
     learner = cfg.learner
     if learner.batch_size is None:
-        workers = cfg.execution.workers if cfg.execution.executor == "local" else 8
-        learner = replace(learner, batch_size=2 * workers)
+        learner = replace(learner, batch_size=2 * cfg.execution.workers)
     sim = cfg.simulator
     if sim.scenario is not None:
         sim = replace(sim, scenario=str(Path(sim.scenario).resolve()))

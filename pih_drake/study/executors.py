@@ -50,13 +50,24 @@ def _failure(task: dict, reason: str, error: str) -> dict:
 
 
 class Executor:
-    """Interface: ``run(tasks, on_result) -> results`` in the order of ``tasks``."""
+    """Interface: ``submit(tasks, on_result) -> ticket``; ``collect(ticket) -> results``.
+
+    ``collect`` returns the results of one submission in the order of its tasks; several
+    submissions may be in flight (the learner keeps the next batch queued so workers never
+    idle between batches). ``run`` = submit + collect.
+    """
 
     name = "executor"
     workers = 1
 
-    def run(self, tasks: list[dict], on_result: ResultCallback = None) -> list[dict]:
+    def submit(self, tasks: list[dict], on_result: ResultCallback = None) -> int:
         raise NotImplementedError
+
+    def collect(self, ticket: int) -> list[dict]:
+        raise NotImplementedError
+
+    def run(self, tasks: list[dict], on_result: ResultCallback = None) -> list[dict]:
+        return self.collect(self.submit(tasks, on_result))
 
     def close(self) -> None:
         pass
@@ -69,15 +80,23 @@ class Executor:
 
 
 class InlineExecutor(Executor):
-    """Runs tasks one after the other in the calling process."""
+    """Runs tasks one after the other in the calling process, when collected."""
 
     name = "inline"
 
     def __init__(self, spec: SimSpec):
         self.spec = spec
         self._sim = None
+        self._subs: dict[int, tuple[list[dict], ResultCallback]] = {}
+        self._next = 0
 
-    def run(self, tasks, on_result=None):
+    def submit(self, tasks, on_result=None):
+        self._next += 1
+        self._subs[self._next] = (list(tasks), on_result)
+        return self._next
+
+    def collect(self, ticket):
+        tasks, on_result = self._subs.pop(ticket)
         if self._sim is None:
             try:
                 self._sim = build_simulator(self.spec)
@@ -110,6 +129,14 @@ def _worker_main(conn, spec: SimSpec) -> None:
         if task is None:
             return
         conn.send(("result", run_task(sim, task)))
+
+
+class _Submission:
+    def __init__(self, tasks: list[dict], on_result: ResultCallback):
+        self.tasks = tasks
+        self.on_result = on_result
+        self.results: list[dict | None] = [None] * len(tasks)
+        self.remaining = len(tasks)
 
 
 class _Worker:
@@ -163,6 +190,11 @@ class LocalExecutor(Executor):
         self._pool: list[_Worker] = []
         self.replaced = 0  # workers that died and were replaced (for tests and the report)
         self.retried = 0
+        self._subs: dict[int, _Submission] = {}
+        self._pending: collections.deque[tuple[int, int]] = collections.deque()
+        self._attempts: dict[tuple[int, int], int] = {}
+        self._build_deaths = 0
+        self._next = 0
 
     def _ensure_pool(self) -> None:
         while len(self._pool) < self.workers:
@@ -180,94 +212,111 @@ class LocalExecutor(Executor):
         self.replaced += 1
         self._pool.append(_Worker(self._ctx, self.spec))
 
-    def run(self, tasks, on_result=None):
+    def submit(self, tasks, on_result=None):
         self._ensure_pool()
-        pending = collections.deque(range(len(tasks)))
-        attempts = [0] * len(tasks)
-        results: list[dict | None] = [None] * len(tasks)
-        remaining = len(tasks)
-        while remaining:
-            for w in self._pool:  # hand out work to idle workers
-                if w.ready and w.task is None and pending:
-                    i = pending.popleft()
-                    w.task = {"i": i, **tasks[i]}
-                    w.started = time.monotonic()
-                    try:
-                        w.conn.send(tasks[i])
-                    except (BrokenPipeError, OSError):
-                        pass  # dead worker: its sentinel fires below
-            by_obj = {}
-            for w in self._pool:
-                by_obj[w.conn] = w
-                by_obj[w.proc.sentinel] = w
-            ready = wait(list(by_obj), timeout=0.5)
-            dead: set[_Worker] = set()
-            for obj in ready:
-                w = by_obj[obj]
-                if obj is w.conn:
-                    try:
-                        kind, payload = w.conn.recv()
-                    except (EOFError, OSError):
-                        dead.add(w)
-                        continue
-                    if kind == "ready":
-                        w.ready = True
-                    elif kind == "build_error":
-                        self.close()
-                        raise ExecutorError(
-                            f"simulator {self.spec.backend} does not build in a worker: {payload}"
-                        )
-                    elif kind == "result":
-                        i = w.task["i"]
-                        w.task = None
-                        results[i] = payload
-                        remaining -= 1
-                        if on_result:
-                            on_result(payload)
-                elif not w.proc.is_alive():
+        self._next += 1
+        t = self._next
+        self._subs[t] = _Submission(list(tasks), on_result)
+        self._pending.extend((t, i) for i in range(len(tasks)))
+        self._dispatch()
+        return t
+
+    def collect(self, ticket):
+        sub = self._subs[ticket]
+        while sub.remaining:
+            self._pump()
+        del self._subs[ticket]
+        return sub.results  # type: ignore[return-value]
+
+    def _finish(self, ticket: int, i: int, result: dict) -> None:
+        sub = self._subs[ticket]
+        sub.results[i] = result
+        sub.remaining -= 1
+        if sub.on_result:
+            sub.on_result(result)
+
+    def _dispatch(self) -> None:
+        for w in self._pool:  # hand out work to idle workers, oldest submission first
+            if w.ready and w.task is None and self._pending:
+                t, i = self._pending.popleft()
+                task = self._subs[t].tasks[i]
+                w.task = {"ticket": t, "i": i, "sample": task["sample"]}
+                w.started = time.monotonic()
+                try:
+                    w.conn.send(task)
+                except (BrokenPipeError, OSError):
+                    pass  # dead worker: its sentinel fires in _pump
+
+    def _pump(self) -> None:
+        """Wait for one round of worker events (results, deaths, timeouts) and react."""
+        self._dispatch()
+        by_obj = {}
+        for w in self._pool:
+            by_obj[w.conn] = w
+            by_obj[w.proc.sentinel] = w
+        ready = wait(list(by_obj), timeout=0.5)
+        dead: set[_Worker] = set()
+        for obj in ready:
+            w = by_obj[obj]
+            if obj is w.conn:
+                try:
+                    kind, payload = w.conn.recv()
+                except (EOFError, OSError):
                     dead.add(w)
-            now = time.monotonic()
-            for w in self._pool:
-                if (
-                    self.timeout_s is not None
-                    and w.task is not None
-                    and now - w.started > self.timeout_s
-                    and w not in dead
-                ):
-                    i = w.task["i"]
+                    continue
+                if kind == "ready":
+                    w.ready = True
+                elif kind == "build_error":
+                    self.close()
+                    raise ExecutorError(
+                        f"simulator {self.spec.backend} does not build in a worker: {payload}"
+                    )
+                elif kind == "result":
+                    t, i = w.task["ticket"], w.task["i"]
                     w.task = None
-                    results[i] = _failure(tasks[i], "timeout", f"episode over {self.timeout_s} s")
-                    remaining -= 1
-                    if on_result:
-                        on_result(results[i])
-                    dead.add(w)
-            for w in dead:
-                if w.task is not None:
-                    i = w.task["i"]
-                    attempts[i] += 1
-                    if attempts[i] > self.max_retries:
-                        results[i] = _failure(
-                            tasks[i], "worker_crash", f"worker died {attempts[i]} times"
-                        )
-                        remaining -= 1
-                        if on_result:
-                            on_result(results[i])
-                    else:
-                        self.retried += 1
-                        pending.appendleft(i)
-                    w.task = None
-                elif not w.ready and not w.proc.is_alive() and w.proc.exitcode not in (0, None):
-                    # died while building: do not loop forever on a simulator that kills itself
-                    attempts_build = getattr(self, "_build_deaths", 0) + 1
-                    self._build_deaths = attempts_build
-                    if attempts_build > 3 * self.workers + self.max_retries:
-                        self.close()
-                        raise ExecutorError(
-                            f"worker processes die while building simulator {self.spec.backend}"
-                            f" (exit code {w.proc.exitcode})"
-                        )
-                self._replace(w)
-        return results  # type: ignore[return-value]
+                    self._finish(t, i, payload)
+            elif not w.proc.is_alive():
+                dead.add(w)
+        now = time.monotonic()
+        for w in self._pool:
+            if (
+                self.timeout_s is not None
+                and w.task is not None
+                and now - w.started > self.timeout_s
+                and w not in dead
+            ):
+                t, i = w.task["ticket"], w.task["i"]
+                w.task = None
+                task = self._subs[t].tasks[i]
+                self._finish(t, i, _failure(task, "timeout", f"episode over {self.timeout_s} s"))
+                dead.add(w)
+        for w in dead:
+            if w.task is not None:
+                t, i = w.task["ticket"], w.task["i"]
+                key = (t, i)
+                self._attempts[key] = self._attempts.get(key, 0) + 1
+                if self._attempts[key] > self.max_retries:
+                    task = self._subs[t].tasks[i]
+                    self._finish(
+                        t,
+                        i,
+                        _failure(task, "worker_crash", f"worker died {self._attempts[key]} times"),
+                    )
+                else:
+                    self.retried += 1
+                    self._pending.appendleft((t, i))
+                w.task = None
+            elif not w.ready:
+                # died while building: do not loop forever on a simulator that kills itself
+                self._build_deaths += 1
+                if self._build_deaths > 3 * self.workers + self.max_retries:
+                    self.close()
+                    raise ExecutorError(
+                        f"worker processes die while building simulator {self.spec.backend}"
+                        f" (exit code {w.proc.exitcode})"
+                    )
+            self._replace(w)
+        self._dispatch()
 
     def close(self) -> None:
         for w in self._pool:
@@ -349,18 +398,26 @@ class DaskExecutor(Executor):
             raise ConfigError(f"execution.scheduler: cannot reach {scheduler} ({why})") from None
         # Build once per worker at join time; tasks also build lazily if the plugin missed one.
         self.client.register_plugin(_make_plugin(spec))
+        self._subs: dict[int, tuple] = {}
+        self._next = 0
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
-    def run(self, tasks, on_result=None):
+    def submit(self, tasks, on_result=None):
+        futures = [
+            self.client.submit(_dask_run, self.spec, t, pure=False, retries=0) for t in tasks
+        ]
+        self._next += 1
+        self._subs[self._next] = (list(tasks), futures, on_result)
+        return self._next
+
+    def collect(self, ticket):
         from distributed import as_completed
 
-        futures = {
-            self.client.submit(_dask_run, self.spec, t, pure=False, retries=0): i
-            for i, t in enumerate(tasks)
-        }
+        tasks, futures, on_result = self._subs.pop(ticket)
+        pos = {f.key: i for i, f in enumerate(futures)}
         results: list[dict | None] = [None] * len(tasks)
-        for fut in as_completed(list(futures), loop=self.client.loop):
-            i = futures[fut]
+        for fut in as_completed(futures, loop=self.client.loop):
+            i = pos[fut.key]
             try:
                 r = fut.result()
             except Exception as e:  # KilledWorker and friends

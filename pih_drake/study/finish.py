@@ -10,6 +10,7 @@ import csv
 import io
 import json
 import time
+from itertools import zip_longest
 from pathlib import Path
 
 import numpy as np
@@ -114,28 +115,31 @@ def write_resample(run: RunDir, table: list[dict]) -> None:
 
 
 def bad_points(learner, grid: ParameterGrid, rows: list[dict], near: int, k: int) -> list[int]:
-    """``k`` sampled points that failed, in the phi slice of ``near``, spread out in x.
+    """``k`` sampled points that fail, next to the chosen point ``near``, in its phi slice.
 
-    The paper's "bad points" were picked by hand next to the good region (the pipe hits
-    the fitting above or below the hole); here: among points sampled in the learn log,
-    those of the chosen point's phi slice with the lowest estimate, at least 3 grid steps
-    apart in x, theta.
+    The paper's "bad points" were picked by hand just outside the good region (the pipe
+    hits the fitting above or below the hole). Here: the points sampled in the learn log
+    with an estimate below 50 % in the chosen point's phi slice, nearest to it first (in
+    grid steps), alternately below and above it in x, no two within 2 steps of each other.
     """
-    if k <= 0:
+    if k <= 0 or not rows:
         return []
     mean, _ = learner.estimate()
     mi = grid.multi_index(np.arange(len(grid)))
     sampled = np.unique([r["index"] for r in rows])
-    same = sampled
+    pool = sampled[mean[sampled] < 0.5]
     if "phi_deg" in grid.names:
         d = grid.names.index("phi_deg")
-        same = sampled[mi[sampled, d] == mi[near, d]]
-    order = same[np.argsort(mean[same], kind="stable")]
+        pool = pool[mi[pool, d] == mi[near, d]]
+    dist = np.max(np.abs(mi[pool] - mi[near]), axis=1) if pool.size else np.array([])
+    order = pool[np.argsort(dist, kind="stable")]
+    if "x_mm" in grid.names:  # alternate below / above the chosen x: both ways to miss
+        d = grid.names.index("x_mm")
+        lo, hi = order[mi[order, d] <= mi[near, d]], order[mi[order, d] > mi[near, d]]
+        order = [i for pair in zip_longest(lo, hi) for i in pair if i is not None]
     picked: list[int] = []
     for i in order:
-        if mean[i] > 0.5:
-            break
-        if all(np.max(np.abs(mi[i] - mi[j])) >= 3 for j in picked):
+        if all(np.max(np.abs(mi[i] - mi[j])) > 2 for j in picked):
             picked.append(int(i))
         if len(picked) == k:
             break
@@ -277,10 +281,11 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         f" simulations ({cfg.resample.candidates} candidates x {cfg.resample.repeats}).",
         f"- Wall time: {_fmt_s(wall)} over {len(sessions)} session(s) ("
         + "; ".join(
-            f"{s.get('executor', '?')}: {_fmt_s(float(s.get('wall_s') or 0))}, {s.get('status', 'running')}"
+            f"{s.get('executor', '?')}: {_fmt_s(float(s.get('wall_s') or 0))}, {s.get('status', 'in progress')}"
             for s in sessions
         )
-        + f"); {sims / wall:.1f} simulations/s overall, {sim_wall / max(sims, 1):.3f} s per episode."
+        + f"); {sims / wall:.1f} simulations/s overall, {1000 * sim_wall / max(sims, 1):.1f} ms"
+        " per episode (worker wall time)."
         if wall > 0
         else f"- Wall time: not finished ({len(sessions)} session(s)).",
         "- Resolved config: [config.yaml](config.yaml); sample log: [learn.jsonl](learn.jsonl),"
@@ -440,17 +445,17 @@ def finish_bandwidth(run: RunDir, cfg: StudyConfig, rows: list[dict], write_conf
     import yaml
 
     from pih_drake.config import to_dict
-    from pih_drake.learning import select_bandwidth
+    from pih_drake.learning.bandwidth import select_bandwidth
 
     grid = cfg.grid.build()
     names = grid.names
     results = []
     for rep in range(cfg.bandwidth.repetitions):
         sub = [r for r in rows if r["repetition"] == rep]
-        X = np.array([[r[n] for n in names] for r in sub], dtype=float)
-        y = np.array([r["success"] for r in sub], dtype=float)
-        h = select_bandwidth(X, y, initial=tuple(cfg.learner.bandwidth))
-        results.append(np.asarray(h, dtype=float))
+        idx = np.array([r["index"] for r in sub], dtype=int)
+        y = np.array([r["success"] for r in sub], dtype=bool)
+        res = select_bandwidth(grid, idx, y, initial=tuple(cfg.learner.bandwidth))
+        results.append(np.asarray(res.bandwidth, dtype=float))
     H = np.array(results)
     h_mean = H.mean(axis=0)
     header = ["repetition", *names]

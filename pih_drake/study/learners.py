@@ -9,22 +9,24 @@ from pih_drake.study.config import StudyConfig
 from pih_drake.study.seeds import stage_rng
 
 
-def make_representation(cfg: StudyConfig):
+def make_learner(cfg: StudyConfig, grid: ParameterGrid):
+    """A fresh learner, seeded from the study seed (its own stream).
+
+    ``kde`` and ``wilson`` are the paper's elimination learner with that representation;
+    ``naive`` is the naive sweep (every point in turn, random order) with binomial
+    estimates, under the same interface.
+    """
     from pih_drake import learning
 
     lc = cfg.learner
+    rng = stage_rng(cfg.seed, "learner")
+    if lc.representation == "naive":
+        return learning.NaiveSampling(grid, rng=rng, z=lc.z)
     if lc.representation == "kde":
-        return learning.KDERepresentation(bandwidth=tuple(lc.bandwidth), z=lc.z)
-    if lc.representation == "wilson":
-        return learning.WilsonRepresentation(z=lc.z)
-    return learning.NaiveSampling(z=lc.z)
-
-
-def make_learner(cfg: StudyConfig, grid: ParameterGrid):
-    """A fresh learner, seeded from the study seed (its own stream)."""
-    from pih_drake.learning import EliminationLearner
-
-    return EliminationLearner(grid, make_representation(cfg), rng=stage_rng(cfg.seed, "learner"))
+        rep = learning.KDERepresentation(bandwidth=tuple(lc.bandwidth), z=lc.z)
+    else:
+        rep = learning.WilsonRepresentation(z=lc.z)
+    return learning.EliminationLearner(grid, rep, rng=rng)
 
 
 def candidate_count(learner) -> int:
@@ -32,4 +34,10 @@ def candidate_count(learner) -> int:
 
 
 def best(learner, k: int) -> np.ndarray:
-    return np.asarray(learner.best(k=k), dtype=int)
+    """The separated best ``k`` points (the paper's re-sampling rule)."""
+    if hasattr(learner, "best"):
+        return np.asarray(learner.best(k=k), dtype=int)
+    from pih_drake.learning import separated_best
+
+    mean, hw = learner.estimate()
+    return np.asarray(separated_best(learner.grid, mean, hw, k=k), dtype=int)

@@ -123,37 +123,164 @@ def _complete_batches(rows: list[dict]) -> list[list[dict]]:
     return batches
 
 
-def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid, repair: bool = False):
-    """Rebuild the learner of a run from its checkpoint and log.
+class _Batch:
+    """One learner round: the points asked, and their logged rows or executor ticket."""
 
-    Returns:
-        (learner, batches) where ``batches`` are the complete logged batches.
+    def __init__(self, no: int, start: int, idx: np.ndarray, cand: int):
+        self.no, self.start, self.idx, self.cand = no, start, idx, cand
+        self.rows: list[dict] | None = None
+        self.tasks: list[dict] = []
+        self.ticket: int | None = None
+
+
+class LearnLoop:
+    """The learning loop of a run, able to continue from its checkpoint and log.
+
+    The learner calls happen in one fixed order, live or replayed: ``ask`` batch 0,
+    ``ask`` batch 1, then for every b: ``tell`` batch b, ``ask`` batch b + 2. Keeping one
+    batch queued ahead lets the workers start on it while the previous batch finishes;
+    the learner just does not know the queued batch's outcomes when it chooses the next.
+    Logged batches are fed back from ``learn.jsonl`` (and must match what the learner
+    asks), the rest is simulated.
+
+    Args:
+        run, cfg: the run directory and its resolved config.
+        executor: runs new batches; ``None`` = replay the logged batches only.
+        repair: cut a torn tail off the log (only when the run will go on).
+    """
+
+    def __init__(
+        self, run: RunDir, cfg: StudyConfig, executor: Executor | None = None, repair=False
+    ):
+        self.run, self.cfg, self.executor = run, cfg, executor
+        self.grid = cfg.grid.build()
+        self.log = run.log("learn")
+        rows = self.log.read(repair=repair)
+        self.logged = _complete_batches(rows)
+        if repair and sum(len(b) for b in self.logged) < len(rows):
+            self.log.rewrite([r for b in self.logged for r in b])  # cut the torn batch off
+        self.on_result: Callable[[dict], None] | None = None
+        ckpt = run.read_checkpoint("learn")
+        self.pending: _Batch | None = None
+        if ckpt is not None and ckpt["batches"] <= len(self.logged):
+            self.learner = ckpt["learner"]
+            self.told, self.done = ckpt["batches"], ckpt["samples"]
+            if ckpt.get("pending") is not None:
+                idx, cand = ckpt["pending"]
+                self.pending = self._prepare(_Batch(self.told, self.done, np.asarray(idx), cand))
+        else:  # no checkpoint (or one ahead of a truncated log): replay from the start
+            self.learner = learners.make_learner(cfg, self.grid)
+            self.told, self.done = 0, 0
+
+    def _notify(self, result: dict) -> None:
+        if self.on_result is not None:
+            self.on_result(result)
+
+    @property
+    def outcomes(self) -> list[bool]:
+        return [r["success"] for b in self.logged for r in b]
+
+    def _prepare(self, batch: _Batch) -> _Batch:
+        """Attach the logged rows to ``batch`` (checking them) or submit its episodes."""
+        if batch.no < len(self.logged):
+            rows = self.logged[batch.no]
+            logged = np.array([r["index"] for r in rows], dtype=int)
+            if not np.array_equal(batch.idx, logged) or batch.start != rows[0]["sample"]:
+                raise RunDirError(
+                    f"learn.jsonl: replaying batch {batch.no} the learner asked for other"
+                    " points than logged (code or config changed since the run started)"
+                )
+            batch.rows = rows
+        elif self.executor is not None:
+            batch.tasks = [
+                {
+                    "stage": "learn",
+                    "sample": batch.start + j,
+                    "index": int(i),
+                    "params": _params_row(self.grid, i),
+                    "seed": episode_seed(self.cfg.seed, "learn", batch.start + j),
+                }
+                for j, i in enumerate(batch.idx)
+            ]
+            batch.ticket = self.executor.submit(batch.tasks, self._notify)
+        return batch
+
+    def _launch(self, no: int, start: int) -> _Batch | None:
+        n = min(self.cfg.learner.batch_size, self.cfg.iterations - start)
+        if n <= 0 or (self.executor is None and no >= len(self.logged)):
+            return None
+        cand = learners.candidate_count(self.learner)
+        idx = np.asarray(self.learner.ask(n), dtype=int).reshape(-1)
+        return self._prepare(_Batch(no, start, idx, cand))
+
+    def _checkpoint(self, nxt: _Batch | None) -> None:
+        pending = None if nxt is None else (nxt.idx.tolist(), nxt.cand)
+        self.run.write_checkpoint(
+            "learn",
+            {
+                "batches": self.told,
+                "samples": self.done,
+                "learner": self.learner,
+                "pending": pending,
+            },
+        )
+
+    def run_loop(self, progress: Progress | None = None, stop_after_batches: int | None = None):
+        """Go on until ``cfg.iterations`` (or the log's end when replaying only)."""
+        cur = self.pending or self._launch(self.told, self.done)
+        nxt = self._launch(cur.no + 1, cur.start + len(cur.idx)) if cur else None
+        new = 0
+        while cur is not None:
+            if cur.rows is None:
+                if cur.ticket is None:
+                    break  # replay only: the log ends here
+                if progress is not None:
+                    progress.set_candidates(cur.cand)
+                results = self.executor.collect(cur.ticket)
+                cur.rows = [
+                    _row(
+                        t,
+                        r,
+                        {
+                            "iteration": t["sample"] + 1,
+                            "batch": cur.no,
+                            "batch_n": len(cur.idx),
+                            "index": t["index"],
+                            "candidates": cur.cand,
+                        },
+                    )
+                    for t, r in zip(cur.tasks, results)
+                ]
+                self.log.append(cur.rows)  # durable before the learner sees it
+                self.logged.append(cur.rows)
+                new += 1
+            self.learner.tell(cur.idx, np.array([r["success"] for r in cur.rows], dtype=bool))
+            self.told += 1
+            self.done += len(cur.idx)
+            cur, nxt = nxt, None
+            finished = cur is None and self.done >= self.cfg.iterations
+            if self.executor is not None and (
+                self.told % self.cfg.learner.checkpoint_every == 0 or finished
+            ):
+                self._checkpoint(cur)
+            if stop_after_batches is not None and new >= stop_after_batches:
+                break
+            if cur is not None:
+                nxt = self._launch(cur.no + 1, cur.start + len(cur.idx))
+        if progress is not None:
+            progress.set_candidates(learners.candidate_count(self.learner))
+        return self.learner
+
+
+def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid | None = None):
+    """The learner of a run after its logged batches, and those batches (no simulation).
 
     Raises:
         RunDirError: the log and the learner disagree (code or config changed).
     """
-    log = run.log("learn")
-    rows = log.read(repair=repair)
-    batches = _complete_batches(rows)
-    n_rows = sum(len(b) for b in batches)
-    if repair and n_rows < len(rows):
-        log.rewrite([r for b in batches for r in b])  # cut the torn batch off
-    ckpt = run.read_checkpoint("learn")
-    if ckpt is not None and ckpt["batches"] <= len(batches):
-        learner, start = ckpt["learner"], ckpt["batches"]
-    else:  # no checkpoint (or one ahead of a truncated log): replay from the start
-        learner, start = learners.make_learner(cfg, grid), 0
-    for batch in batches[start:]:
-        learners.candidate_count(learner)  # mirror the live loop's calls exactly
-        idx = np.asarray(learner.ask(len(batch)), dtype=int).reshape(-1)
-        logged = np.array([r["index"] for r in batch], dtype=int)
-        if not np.array_equal(idx, logged):
-            raise RunDirError(
-                f"learn.jsonl: replaying batch {batch[0]['batch']} the learner asked for other"
-                " points than logged (code or config changed since the run started)"
-            )
-        learner.tell(logged, np.array([r["success"] for r in batch], dtype=bool))
-    return learner, batches
+    loop = LearnLoop(run, cfg, executor=None)
+    learner = loop.run_loop()
+    return learner, loop.logged[: loop.told]
 
 
 def run_learn(
@@ -171,62 +298,18 @@ def run_learn(
     Returns:
         The learner after the last batch.
     """
-    grid = cfg.grid.build()
-    learner, batches = load_learn_state(run, cfg, grid, repair=True)
-    done = sum(len(b) for b in batches)
-    n_batch = len(batches)
-    log = run.log("learn")
+    loop = LearnLoop(run, cfg, executor, repair=True)
+    done = sum(len(b) for b in loop.logged)
     bar = Progress(cfg.iterations, done, "learn", cfg.learner.rolling_window, progress)
-    bar.seed_window(r["success"] for b in batches for r in b)
+    bar.seed_window(loop.outcomes)
+    loop.on_result = bar.on_result
     run.set_stage("learn", status="running", samples=done)
-    new_batches = 0
     try:
-        while done < cfg.iterations:
-            n = min(cfg.learner.batch_size, cfg.iterations - done)
-            cand = learners.candidate_count(learner)
-            bar.set_candidates(cand)
-            idx = np.asarray(learner.ask(n), dtype=int).reshape(-1)
-            tasks = [
-                {
-                    "stage": "learn",
-                    "sample": done + j,
-                    "index": int(i),
-                    "params": _params_row(grid, i),
-                    "seed": episode_seed(cfg.seed, "learn", done + j),
-                }
-                for j, i in enumerate(idx)
-            ]
-            results = executor.run(tasks, on_result=bar.on_result)
-            rows = [
-                _row(
-                    t,
-                    r,
-                    {
-                        "iteration": t["sample"] + 1,
-                        "batch": n_batch,
-                        "batch_n": n,
-                        "index": t["index"],
-                        "candidates": cand,
-                    },
-                )
-                for t, r in zip(tasks, results)
-            ]
-            log.append(rows)  # durable before the learner sees it
-            learner.tell(idx, np.array([r["success"] for r in rows], dtype=bool))
-            done += n
-            n_batch += 1
-            new_batches += 1
-            if n_batch % cfg.learner.checkpoint_every == 0 or done >= cfg.iterations:
-                run.write_checkpoint(
-                    "learn", {"batches": n_batch, "samples": done, "learner": learner}
-                )
-            if stop_after_batches is not None and new_batches >= stop_after_batches:
-                break
-        bar.set_candidates(learners.candidate_count(learner))
+        learner = loop.run_loop(bar, stop_after_batches)
     finally:
         bar.close()
-    status = "done" if done >= cfg.iterations else "partial"
-    run.set_stage("learn", status=status, samples=done, batches=n_batch)
+    status = "done" if loop.done >= cfg.iterations else "partial"
+    run.set_stage("learn", status=status, samples=loop.done, batches=loop.told)
     return learner
 
 
@@ -264,7 +347,10 @@ def run_keyed(
             chunk = todo[start : start + batch_size]
             tasks = [make_task(next_sample + j, k) for j, k in enumerate(chunk)]
             results = executor.run(tasks, on_result=bar.on_result)
-            new = [_row(t, r, row_extra(k)) for t, r, k in zip(tasks, results, chunk)]
+            new = [
+                _row(t, r, {**({"index": t["index"]} if "index" in t else {}), **row_extra(k)})
+                for t, r, k in zip(tasks, results, chunk)
+            ]
             log.append(new)
             for k, r in zip(chunk, new):
                 have[k] = r
@@ -335,26 +421,25 @@ def run_resample(
     )
 
 
-def uniform_params(cfg: StudyConfig, grid: ParameterGrid, sample: int) -> dict:
-    """A point drawn uniformly over the grid's box (continuous), for bandwidth selection."""
-    rng = stage_rng(cfg.seed, "bandwidth", sample)
-    values = dict(grid.fixed)
-    for a in grid.axes:
-        values[a.name] = float(rng.uniform(a.lo, a.hi)) if a.steps > 1 else a.lo
-    return values
+def uniform_index(cfg: StudyConfig, grid: ParameterGrid, sample: int) -> int:
+    """Grid point of bandwidth sample ``sample``: uniform over the grid, own seed stream."""
+    return int(stage_rng(cfg.seed, "bandwidth", sample).integers(len(grid)))
 
 
 def run_bandwidth_samples(run: RunDir, cfg: StudyConfig, executor: Executor, progress=True):
+    """Simulate ``repetitions x samples`` uniformly drawn grid points (keys: sample no.)."""
     grid = cfg.grid.build()
     total = cfg.bandwidth.repetitions * cfg.bandwidth.samples
     keys = [(s,) for s in range(total)]
 
     def make(sample: int, key: tuple) -> dict:
         (s,) = key
+        i = uniform_index(cfg, grid, s)
         return {
             "stage": "bandwidth",
             "sample": s,
-            "params": uniform_params(cfg, grid, s),
+            "index": i,
+            "params": _params_row(grid, i),
             "seed": episode_seed(cfg.seed, "bandwidth", s),
         }
 

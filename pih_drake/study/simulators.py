@@ -111,17 +111,26 @@ def burn_cpu(seconds: float) -> None:
 
 
 class SurrogateSimulator:
-    """The analytic surrogate of ``pih_drake.surrogate``."""
+    """The analytic surrogate of ``pih_drake.surrogate`` (success or not; no physics)."""
 
     def __init__(self, spec: SimSpec):
-        from pih_drake import surrogate
+        from pih_drake.surrogate import SurrogateSimulator as Model
 
         self.spec = spec
-        self.model = surrogate.Surrogate(sigma_mm=spec.sigma_mm, max_mm=spec.max_mm)
+        self.model = Model(sigma_mm=spec.sigma_mm, max_mm=spec.max_mm)
 
     def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
+        import numpy as np
+
         burn_cpu(self.spec.cost_s)
-        return result_to_dict(self.model.run(params, seed=seed))
+        success = self.model.simulate(params, seed)
+        # the perturbation the surrogate drew for this seed (same generator call)
+        u, v = self.model.sample_perturbation(np.random.default_rng(seed), 1)[0]
+        return {
+            "success": bool(success),
+            "reason": "inserted" if success else "missed",
+            "perturbation_mm": [float(u), float(v)],
+        }
 
 
 class DrakeSimulator:
