@@ -1,0 +1,79 @@
+"""Grasp perturbation of one episode: where the pipe really sits in the gripper.
+
+../shared/DESIGN.md (paper section 5.2): the pipe is displaced in the gripper along its own two
+axes perpendicular to its length (x_P and y_P of the end-face frame P), each offset drawn
+independently from N(0, 0.35 mm) and redrawn while its magnitude exceeds 0.49 mm. The draw
+comes from a generator seeded by the episode's seed alone, so (parameters, seed) fixes the
+episode.
+
+Pure numpy (no pydrake): the learner and the study use it to describe episodes too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Paper values (section 5.2): standard deviation and truncation of each offset, millimetres.
+SIGMA_MM = 0.35
+MAX_MM = 0.49
+
+
+@dataclass(frozen=True)
+class GraspPerturbation:
+    """Offsets of the pipe in the gripper, millimetres, along the pipe's x_P and y_P axes.
+
+    At the nominal grasp x_P is +x_H (world up) when the pipe is aligned with the bore, so
+    ``dx_mm`` moves the pipe in the fitting's compliance direction and ``dy_mm`` sideways.
+    """
+
+    dx_mm: float = 0.0
+    dy_mm: float = 0.0
+
+    @property
+    def radial_mm(self) -> float:
+        """Distance of the pipe axis from its nominal position."""
+        return math.hypot(self.dx_mm, self.dy_mm)
+
+    def as_m(self) -> tuple[float, float]:
+        """``(dx, dy)`` in metres (the values of the locked grasp-offset joints)."""
+        return self.dx_mm * 1e-3, self.dy_mm * 1e-3
+
+
+def truncated_normal(
+    rng: np.random.Generator, sigma: float = SIGMA_MM, limit: float = MAX_MM
+) -> float:
+    """One draw of N(0, sigma) redrawn while its magnitude exceeds ``limit`` (rejection).
+
+    Raises:
+        ValueError: sigma or limit not positive (a non-positive limit would never accept).
+    """
+    if not (sigma > 0 and limit > 0):
+        raise ValueError(f"sigma and limit must be > 0, got sigma={sigma!r}, limit={limit!r}")
+    while True:
+        v = float(rng.normal(0.0, sigma))
+        if abs(v) <= limit:
+            return v
+
+
+def sample_perturbation(
+    seed: int, sigma_mm: float = SIGMA_MM, max_mm: float = MAX_MM
+) -> GraspPerturbation:
+    """The grasp perturbation of the episode with this seed.
+
+    Args:
+        seed: non-negative integer; the same seed always gives the same perturbation.
+        sigma_mm: standard deviation of each offset.
+        max_mm: largest accepted magnitude of each offset.
+
+    Raises:
+        ValueError: seed is not a non-negative integer.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    rng = np.random.default_rng(int(seed))
+    dx = truncated_normal(rng, sigma_mm, max_mm)
+    dy = truncated_normal(rng, sigma_mm, max_mm)
+    return GraspPerturbation(dx_mm=dx, dy_mm=dy)
