@@ -1,16 +1,55 @@
 # The default pih_drake cell (../shared/DESIGN.md). Units: metres, degrees, SI.
 # Frames: W world (z up), B UR5 base (DH frame 0), F flange (DH frame 6), T tool centre
 # point, P pipe end face (+z out of the end face), H hole entry (+z out of the bore, +x up).
+# pih_drake.cell builds the Drake diagram from this file (docs/cell.md explains each number).
 pipe:
   radius_m: 0.006
   length_m: 0.120
+  mass_kg: 0.033          # steel tube, 1 mm wall
 fitting:
   bore_radius_m: 0.0064
-  bore_depth_m: 0.020
+  bore_depth_m: 0.020     # blind bore
   chamfer_m: 0.0
+  bore_sides: 64          # bore polygon; its flats are at bore_radius_m
+  outer_across_flats_m: 0.030
+  floor_m: 0.006          # material behind the bore bottom
+  mass_kg: 0.15           # fitting + carriage (moves on the slide)
 poses:
   X_WB: {translation: [0.0, 0.0, 0.0], rpy_deg: [0.0, 0.0, 0.0]}
   # Bore axis horizontal, pointing back at the robot (z_H = -x_W), x_H = world up.
   X_WH: {translation: [0.55, 0.0, 0.20], rpy_deg: [0.0, -90.0, 0.0]}
+  # TCP = centre of the closed 2F-85 pads, 150 mm from the flange.
   X_FT: {translation: [0.0, 0.0, 0.15], rpy_deg: [0.0, 0.0, 0.0]}
-  X_TP: {translation: [0.0, 0.0, 0.07], rpy_deg: [0.0, 0.0, 0.0]}
+  # Pipe along the TCP z axis, end face 70 mm past the TCP; x_P = y_T so that with the
+  # trajectory's x_P = x_H (up) the fingers close horizontally.
+  X_TP: {translation: [0.0, 0.0, 0.07], rpy_deg: [0.0, 0.0, 90.0]}
+  table_top_z_m: 0.0
+feeder:
+  spring_stiffness_N_m: 400.0
+  spring_preload_N: 1.0   # spring force at the lower stop (pulls down, as gravity)
+  damping_N_s_m: 10.0
+  travel_m: 0.010
+gripper:
+  grasp_width_m: null     # null: the pipe's diameter
+contact:
+  model: hydroelastic_with_fallback
+  discrete_approximation: sap
+  pipe:                   # compliant hydroelastic
+    hydroelastic_modulus_Pa: 5.0e+7
+    resolution_hint_m: 0.002
+    hunt_crossley_dissipation_s_m: 5.0
+    mu_static: 0.3
+    mu_dynamic: 0.3
+  fitting:                # rigid hydroelastic (hydroelastic_modulus_Pa: null)
+    hydroelastic_modulus_Pa: null
+    resolution_hint_m: null
+    hunt_crossley_dissipation_s_m: 5.0
+    mu_static: 0.3
+    mu_dynamic: 0.3
+  point_stiffness_N_m: 1.0e+5
+sim:
+  time_step_s: 0.002
+  gravity_compensation: true
+models:
+  directives: cell.dmd.yaml
+  home_q_deg: [180.0, -60.0, 110.0, -50.0, 90.0, 0.0]

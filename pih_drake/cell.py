@@ -1,0 +1,453 @@
+"""The robot cell as a Drake diagram: UR5, Robotiq 2F-85, pipe and spring-mounted fitting.
+
+``build_cell(scenario)`` builds (once per process: Drake 1.51 leaks a plant per build) a
+discrete MultibodyPlant + SceneGraph diagram from a :class:`~pih_drake.scenario.Scenario`:
+
+* ``models/cell.dmd.yaml`` places the table, the UR5 (base at ``poses.X_WB``), the gripper on
+  the flange, the feeder (slide frame at ``poses.X_WH``), the fitting and the pipe.
+* Added here, because model directives cannot express them: the ``tcp`` frame (``X_FT`` in the
+  flange); the pipe on two prismatic joints ``pipe_grasp_x`` / ``pipe_grasp_y`` along the
+  pipe's own x/y axes under the nominal grasp frame (``X_TP`` in ``tcp``), which the episode
+  runner locks at the grasp perturbation with :func:`set_grasp_offset`; the fitting on the
+  prismatic joint ``fitting_slide`` (world up, limits [0, travel]) with a ``PrismaticSpring``
+  and viscous damping.
+* Gravity is disabled on the arm, gripper and pipe (ideal gravity compensation, as the UR
+  controller does), kept on the fitting.
+* Only the fitting can touch anything: collisions among the robot, gripper, pipe, table and
+  feeder are filtered out (contact is the cost of a simulation).
+
+Free degrees of freedom: 6 arm joints (PD-controlled actuators, gains in ``models/ur5.urdf``),
+the gripper's two finger joints (locked at the grasp width by :func:`set_grasp_width`), the
+fitting slide, and the two grasp-offset joints (locked). ``prepare_context`` does the locking.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    Frame,
+    ModelInstanceIndex,
+    PrismaticJoint,
+    PrismaticSpring,
+    RevoluteJoint,
+    SpatialInertia,
+)
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+
+from pih_drake.cell_models import PART_FILES, part_model_texts
+from pih_drake.config import ConfigError
+from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
+
+#: UR5 joint names in DH order (q = DH theta).
+UR5_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+FINGER_JOINTS = ("left_finger_joint", "right_finger_joint")
+GRASP_JOINTS = ("pipe_grasp_x", "pipe_grasp_y")
+#: Range of the grasp-offset joints (the paper's perturbation stays below 0.49 mm).
+GRASP_OFFSET_LIMIT_M = 0.005
+
+
+@dataclass
+class Cell:
+    """A built cell: the diagram and handles into it.
+
+    Attributes:
+        frames: ``base`` (B), ``flange`` (F), ``tcp`` (T), ``pipe_end`` (P), ``hole`` (H, on the
+            fitting body; equals ``poses.X_WH`` at the lower stop), ``grasp_nominal`` (P for a
+            zero grasp offset, fixed in T).
+    """
+
+    scenario: Scenario
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    instances: dict[str, ModelInstanceIndex]
+    frames: dict[str, Frame]
+    arm_joints: list[RevoluteJoint]
+    finger_joints: list[PrismaticJoint]
+    grasp_joints: list[PrismaticJoint]
+    slide: PrismaticJoint
+    meshcat: Meshcat | None = None
+
+    @property
+    def ur5(self) -> ModelInstanceIndex:
+        return self.instances["ur5"]
+
+    def create_context(self) -> Context:
+        """A fresh diagram context prepared by :func:`prepare_context` (zero grasp offset)."""
+        ctx = self.diagram.CreateDefaultContext()
+        prepare_context(self, self.plant.GetMyMutableContextFromRoot(ctx))
+        return ctx
+
+    def plant_context(self, root_context: Context) -> Context:
+        return self.plant.GetMyMutableContextFromRoot(root_context)
+
+
+def _pose(p) -> RigidTransform:
+    return RigidTransform(p.matrix())
+
+
+def _package_dir(scenario: Scenario) -> Path:
+    """Directory to map ``package://pih_drake`` to.
+
+    ``models/`` itself when its part files are those of this scenario; otherwise a temporary
+    mirror of ``models/`` (symlinks) with the part files written for this scenario.
+    """
+    texts = part_model_texts(scenario)
+    if all(
+        (MODELS_DIR / n).is_file() and (MODELS_DIR / n).read_text() == t for n, t in texts.items()
+    ):
+        return MODELS_DIR
+    key = hashlib.sha1("".join(texts[n] for n in PART_FILES).encode()).hexdigest()[:12]
+    out = Path(tempfile.gettempdir()) / f"pih_drake_models_{key}"
+    out.mkdir(exist_ok=True)
+    for src in MODELS_DIR.iterdir():
+        dst = out / src.name
+        if src.name not in texts and not dst.exists():
+            dst.symlink_to(src)
+    for n, t in texts.items():
+        (out / n).write_text(t)
+    return out
+
+
+def _load_directives(scenario: Scenario, package_dir: Path):
+    path = scenario.models.path(scenario.models.directives)
+    try:
+        directives = LoadModelDirectives(str(path))
+    except Exception as e:  # noqa: BLE001 - Drake raises RuntimeError with a long message
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"models.directives: cannot load {path.name}: {first}") from None
+    poses = {
+        ("world", "ur5::base_link"): _pose(scenario.poses.X_WB),
+        ("world", "feeder::feeder"): _pose(scenario.poses.X_WH),
+    }
+    for d in directives.directives:
+        if d.add_model is not None:
+            f = d.add_model.file
+            rel = f.removeprefix("package://pih_drake/")
+            if f.startswith("package://") and (rel == f or not (package_dir / rel).is_file()):
+                raise ConfigError(f"{path.name}: model file not found: {f}")
+        if d.add_weld is not None:
+            key = (d.add_weld.parent, d.add_weld.child)
+            if key in poses:
+                d.add_weld.X_PC = _schema_transform(poses[key])
+            elif key == ("world", "table::table"):
+                t = np.array(d.add_weld.X_PC.translation, dtype=float)
+                t[2] = scenario.poses.table_top_z_m
+                d.add_weld.X_PC = _schema_transform(RigidTransform(t))
+    return directives
+
+
+def _schema_transform(X: RigidTransform):
+    from pydrake.common.schema import Rotation, Transform
+
+    T = Transform(X)
+    T.rotation = Rotation(X.rotation())  # keep an explicit rotation (not a distribution)
+    return T
+
+
+def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=None) -> Cell:
+    """Add the cell to ``builder`` (the plant is finalized; the diagram is not built).
+
+    Use this when the caller adds its own systems (trajectory source, loggers); otherwise
+    :func:`build_cell`. The returned Cell has ``diagram=None`` until the caller builds.
+    """
+    s = scenario if scenario is not None else load_scenario()
+    cfg = MultibodyPlantConfig(
+        time_step=s.sim.time_step_s,
+        discrete_contact_approximation=s.contact.discrete_approximation,
+        contact_model=s.contact.model,
+    )
+    plant, scene_graph = AddMultibodyPlant(cfg, builder)
+    plant.set_name("plant")
+    parser = Parser(plant)
+    package_dir = _package_dir(s)
+    parser.package_map().Add("pih_drake", str(package_dir))
+    directives = _load_directives(s, package_dir)
+    ProcessModelDirectives(directives, plant, parser)
+    inst = {
+        n: plant.GetModelInstanceByName(n)
+        for n in ("table", "ur5", "gripper", "feeder", "fitting", "pipe")
+    }
+
+    # TCP in the flange, nominal pipe grasp in the TCP.
+    flange = plant.GetFrameByName("tool0", inst["ur5"])
+    tcp = plant.AddFrame(FixedOffsetFrame("tcp", flange, _pose(s.poses.X_FT), inst["gripper"]))
+    grasp = plant.AddFrame(
+        FixedOffsetFrame("grasp_nominal", tcp, _pose(s.poses.X_TP), inst["gripper"])
+    )
+    # Pipe on two prismatic joints along its own x and y (locked per episode).
+    carrier = plant.AddRigidBody("pipe_carrier", inst["pipe"], SpatialInertia.Zero())
+    pipe_body = plant.GetBodyByName("pipe", inst["pipe"])
+    lim = GRASP_OFFSET_LIMIT_M
+    gx = plant.AddJoint(
+        PrismaticJoint("pipe_grasp_x", grasp, carrier.body_frame(), [1.0, 0.0, 0.0], -lim, lim)
+    )
+    gy = plant.AddJoint(
+        PrismaticJoint(
+            "pipe_grasp_y", carrier.body_frame(), pipe_body.body_frame(), [0.0, 1.0, 0.0], -lim, lim
+        )
+    )
+    # Fitting on the feeder's slide: world up, lower stop at q = 0 (then H = poses.X_WH).
+    feeder_frame = plant.GetFrameByName("feeder", inst["feeder"])
+    fitting_body = plant.GetBodyByName("fitting", inst["fitting"])
+    up_in_feeder = _pose(s.poses.X_WH).rotation().inverse().multiply(np.array([0.0, 0.0, 1.0]))
+    f = s.feeder
+    slide = plant.AddJoint(
+        PrismaticJoint(
+            "fitting_slide",
+            feeder_frame,
+            fitting_body.body_frame(),
+            up_in_feeder,
+            0.0,
+            f.travel_m,
+            f.damping_N_s_m,
+        )
+    )
+    plant.AddForceElement(
+        PrismaticSpring(slide, -f.spring_preload_N / f.spring_stiffness_N_m, f.spring_stiffness_N_m)
+    )
+
+    if s.sim.gravity_compensation:
+        for n in ("ur5", "gripper", "pipe"):
+            plant.set_gravity_enabled(inst[n], False)
+
+    _filter_collisions(plant, scene_graph, inst)
+    plant.Finalize()
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+        )
+    frames = {
+        "base": plant.GetFrameByName("base_link", inst["ur5"]),
+        "flange": flange,
+        "tcp": tcp,
+        "grasp_nominal": grasp,
+        "pipe_end": plant.GetFrameByName("pipe_end", inst["pipe"]),
+        "hole": plant.GetFrameByName("hole", inst["fitting"]),
+    }
+    return Cell(
+        scenario=s,
+        diagram=None,  # type: ignore[arg-type]
+        plant=plant,
+        scene_graph=scene_graph,
+        instances=inst,
+        frames=frames,
+        arm_joints=[plant.GetJointByName(n, inst["ur5"]) for n in UR5_JOINTS],
+        finger_joints=[plant.GetJointByName(n, inst["gripper"]) for n in FINGER_JOINTS],
+        grasp_joints=[gx, gy],
+        slide=slide,
+        meshcat=meshcat,
+    )
+
+
+def _filter_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, inst) -> None:
+    """Only the fitting takes part in contact: exclude all pairs among everything else."""
+    others = GeometrySet()
+    for n in ("table", "ur5", "gripper", "feeder", "pipe"):
+        for b in plant.GetBodyIndices(inst[n]):
+            others.Add(plant.GetCollisionGeometriesForBody(plant.get_body(b)))
+    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(others))
+
+
+def build_cell(scenario: Scenario | None = None, meshcat: Meshcat | None = None) -> Cell:
+    """Build the cell diagram (call once per process; reuse contexts).
+
+    Exported diagram ports: inputs ``ur5.desired_state`` (12: q, v of the arm, DH order) and
+    ``ur5.actuation`` (6, feed-forward torque added to the PD output); outputs ``state``
+    (plant state), ``ur5.state`` and ``contact_results``.
+
+    Args:
+        scenario: the cell; default ``load_scenario()``.
+        meshcat: optional Meshcat to visualise into (see ``make_meshcat``).
+    """
+    builder = DiagramBuilder()
+    cell = add_cell(builder, scenario, meshcat)
+    plant = cell.plant
+    builder.ExportInput(plant.get_desired_state_input_port(cell.ur5), "ur5.desired_state")
+    builder.ExportInput(plant.get_actuation_input_port(cell.ur5), "ur5.actuation")
+    builder.ExportOutput(plant.get_state_output_port(), "state")
+    builder.ExportOutput(plant.get_state_output_port(cell.ur5), "ur5.state")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    cell.diagram = builder.Build()
+    cell.diagram.set_name("pih_drake_cell")
+    return cell
+
+
+def make_meshcat() -> Meshcat:
+    """A Meshcat server bound to localhost."""
+    from pydrake.geometry import MeshcatParams
+
+    params = MeshcatParams()
+    params.host = "localhost"
+    return Meshcat(params)
+
+
+# --- per-episode settings (no rebuild) -------------------------------------------------------
+
+
+def set_grasp_offset(cell: Cell, plant_context: Context, dx_m: float, dy_m: float) -> None:
+    """Displace the pipe in the gripper along its own x and y axes and lock it there.
+
+    The offsets are those of the pipe frame P relative to the nominal grasp
+    (``X_TP_actual = X_TP @ translation(dx_m, dy_m, 0)``); the joints stay locked, so the
+    pipe is rigidly held (DESIGN.md).
+    """
+    for j, v in zip(cell.grasp_joints, (dx_m, dy_m)):
+        if not abs(v) <= GRASP_OFFSET_LIMIT_M:
+            raise ValueError(
+                f"grasp offset {j.name()} must be in [-{GRASP_OFFSET_LIMIT_M}, "
+                f"{GRASP_OFFSET_LIMIT_M}] m, got {v!r}"
+            )
+        j.Unlock(plant_context)
+        j.set_translation(plant_context, float(v))
+        j.set_translation_rate(plant_context, 0.0)
+        j.Lock(plant_context)
+
+
+def set_grasp_width(cell: Cell, plant_context: Context, width_m: float) -> None:
+    """Set the gripper opening (distance between the pads) and lock both fingers."""
+    if not 0.0 <= width_m <= 0.085:
+        raise ValueError(f"grasp width must be in [0, 0.085] m, got {width_m!r}")
+    for j in cell.finger_joints:
+        j.Unlock(plant_context)
+        j.set_translation(plant_context, width_m / 2)
+        j.set_translation_rate(plant_context, 0.0)
+        j.Lock(plant_context)
+
+
+def set_arm_positions(cell: Cell, plant_context: Context, q: np.ndarray) -> None:
+    """Set the six UR5 joint angles (rad, DH order) and zero their rates."""
+    cell.plant.SetPositions(plant_context, cell.ur5, np.asarray(q, dtype=float))
+    cell.plant.SetVelocities(plant_context, cell.ur5, np.zeros(6))
+
+
+def prepare_context(cell: Cell, plant_context: Context, dx_m: float = 0.0, dy_m: float = 0.0):
+    """Episode start state: fitting at its lower stop, fingers at the grasp width, grasp offset
+    (dx_m, dy_m) locked. Arm positions are left as they are."""
+    set_grasp_width(cell, plant_context, cell.scenario.grasp_width_m)
+    set_grasp_offset(cell, plant_context, dx_m, dy_m)
+    cell.slide.set_translation(plant_context, 0.0)
+    cell.slide.set_translation_rate(plant_context, 0.0)
+
+
+def frame_pose(cell: Cell, plant_context: Context, name: str, relative_to: str | None = None):
+    """4x4 pose of a named frame in world (or in another named frame)."""
+    f = cell.frames[name]
+    if relative_to is None:
+        return f.CalcPoseInWorld(plant_context).GetAsMatrix4()
+    return f.CalcPose(plant_context, cell.frames[relative_to]).GetAsMatrix4()
+
+
+# --- nominal configuration -------------------------------------------------------------------
+
+
+def nominal_configuration(cell: Cell, plant_context: Context | None = None) -> np.ndarray:
+    """Arm angles (rad) that put the pipe end face at the bore entry, coaxial with the bore.
+
+    Solved with Drake's InverseKinematics on the built plant from ``models.home_q_deg``: the
+    end-face centre P at the origin of H and R_HP = diag(1, -1, -1) (z_P = -z_H, x_P = x_H).
+
+    Raises:
+        RuntimeError: if the solver fails.
+    """
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.solvers import Solve
+
+    plant = cell.plant
+    ctx = plant_context if plant_context is not None else plant.CreateDefaultContext()
+    if plant_context is None:
+        prepare_context(cell, ctx)
+    ik = InverseKinematics(plant, ctx)
+    P, H = cell.frames["pipe_end"], cell.frames["hole"]
+    ik.AddPositionConstraint(P, np.zeros(3), H, np.zeros(3), np.zeros(3))
+    R_HP = RotationMatrix(np.diag([1.0, -1.0, -1.0]))
+    ik.AddOrientationConstraint(H, R_HP, P, RotationMatrix(), 0.0)
+    q0 = plant.GetPositions(ctx).copy()
+    q_home = np.radians(cell.scenario.models.home_q_deg)
+    plant.SetPositions(ctx, cell.ur5, q_home)
+    q_guess = plant.GetPositions(ctx)
+    prog = ik.get_mutable_prog()
+    prog.AddQuadraticErrorCost(np.eye(len(q_guess)) * 1e-3, q_guess, ik.q())
+    result = Solve(prog, q_guess)
+    plant.SetPositions(ctx, q0)
+    if not result.is_success():
+        raise RuntimeError("nominal_configuration: inverse kinematics failed")
+    plant.SetPositions(ctx, result.GetSolution(ik.q()))
+    q = plant.GetPositions(ctx, cell.ur5).copy()
+    plant.SetPositions(ctx, q0)
+    return q
+
+
+# --- command line ----------------------------------------------------------------------------
+
+
+def write_snapshot(cell: Cell, path: str | Path) -> Path:
+    """Publish the cell at its nominal configuration to its Meshcat and save StaticHtml."""
+    if cell.meshcat is None:
+        raise ValueError("write_snapshot needs a cell built with a meshcat")
+    ctx = cell.create_context()
+    pc = cell.plant_context(ctx)
+    set_arm_positions(cell, pc, nominal_configuration(cell, pc))
+    # Pull the pipe back 40 mm along its axis so the bore entry stays visible.
+    cell.diagram.ForcedPublish(ctx)
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(cell.meshcat.StaticHtml())
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m pih_drake.cell", description=__doc__.split("\n")[0]
+    )
+    ap.add_argument("--scenario", help="scenario YAML (default: models/default_scenario.yaml)")
+    ap.add_argument("--snapshot", metavar="HTML", help="write a Meshcat StaticHtml snapshot")
+    ap.add_argument(
+        "--write-models", metavar="DIR", help="write the scenario's part models (pipe, fitting)"
+    )
+    args = ap.parse_args(argv)
+    s = load_scenario(args.scenario)
+    if args.write_models:
+        from pih_drake.cell_models import write_part_models
+
+        for p in write_part_models(s, args.write_models):
+            print(p)
+    if args.snapshot:
+        cell = build_cell(s, make_meshcat())
+        print(write_snapshot(cell, args.snapshot))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
