@@ -1,0 +1,300 @@
+"""UR5 kinematics in numpy: forward kinematics and the closed-form inverse (8 branches).
+
+Convention: Universal Robots' published standard DH table (models/ur5_dh.yaml),
+``T_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, joint zero = DH zero. ``fk`` gives the pose
+of the flange frame F (DH frame 6) in the base frame B (DH frame 0).
+
+The inverse follows Hawkins, "Analytic inverse kinematics for the Universal Robots UR-5/UR-10
+arms" (2013). A pose has up to 8 solutions, one per *branch*; branch ``b`` is the bit pattern
+``b = 4 * shoulder + 2 * wrist + elbow`` choosing the sign of the square-root term in the
+formulas for q1, q5 and q3 (see ``BRANCH_NAMES``). Away from the three singularities
+(shoulder: wrist centre on the q1 axis cylinder of radius d4; wrist: sin q5 = 0; elbow:
+sin q3 = 0) each branch is a smooth function of the pose, so following one branch along a
+smooth path gives a smooth joint path.
+
+Pure numpy: nothing here imports pydrake (the module drives the real robot too).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pih_drake.config import ConfigError, from_dict, load_yaml
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+DEFAULT_UR5_DH = MODELS_DIR / "ur5_dh.yaml"
+
+#: Human-readable names of the 8 IK branches (index = 4*shoulder + 2*wrist + elbow).
+BRANCH_NAMES: tuple[str, ...] = tuple(
+    f"shoulder{'+-'[s]}/wrist{'+-'[w]}/elbow{'+-'[e]}"
+    for s in (0, 1)
+    for w in (0, 1)
+    for e in (0, 1)
+)
+
+# Tolerance on the arguments of acos beyond +-1 still accepted as "on the boundary".
+_ACOS_TOL = 1e-9
+
+
+class KinematicsError(ValueError):
+    """Base class of kinematics errors (one-line messages)."""
+
+
+class UnreachableError(KinematicsError):
+    """A pose is out of reach, or a joint position / velocity limit is broken."""
+
+
+@dataclass(frozen=True)
+class DHTable:
+    """Standard DH parameters of a 6-axis arm (metres, radians)."""
+
+    d_m: tuple[float, float, float, float, float, float]
+    a_m: tuple[float, float, float, float, float, float]
+    alpha_rad: tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint position, velocity and effort limits (radians, rad/s, N m)."""
+
+    position_lower_rad: tuple[float, float, float, float, float, float]
+    position_upper_rad: tuple[float, float, float, float, float, float]
+    velocity_rad_s: tuple[float, float, float, float, float, float]
+    effort_Nm: tuple[float, float, float, float, float, float]
+
+    def __post_init__(self) -> None:
+        lo, hi = np.array(self.position_lower_rad), np.array(self.position_upper_rad)
+        if np.any(lo >= hi):
+            j = int(np.argmax(lo >= hi))
+            raise ConfigError(f"limits: joint {j + 1} lower limit must be below the upper limit")
+        if np.any(np.array(self.velocity_rad_s) <= 0):
+            raise ConfigError("limits.velocity_rad_s must all be > 0")
+
+
+@dataclass(frozen=True)
+class UR5Kinematics:
+    """The UR5's DH table and limits, as in models/ur5_dh.yaml."""
+
+    dh: DHTable
+    limits: JointLimits
+
+    def __post_init__(self) -> None:
+        d, a, al = self.dh.d_m, self.dh.a_m, self.dh.alpha_rad
+        # The closed-form inverse assumes the UR joint layout (parallel joints 2-4).
+        ok = (
+            abs(a[0]) < 1e-12
+            and abs(a[3]) < 1e-12
+            and abs(a[4]) < 1e-12
+            and abs(a[5]) < 1e-12
+            and abs(d[1]) < 1e-12
+            and abs(d[2]) < 1e-12
+            and np.allclose(al, [np.pi / 2, 0, 0, np.pi / 2, -np.pi / 2, 0], atol=1e-9)
+        )
+        if not ok:
+            raise ConfigError("dh: the closed-form inverse needs the UR joint layout")
+
+    @property
+    def d(self) -> np.ndarray:
+        return np.asarray(self.dh.d_m, dtype=float)
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.asarray(self.dh.a_m, dtype=float)
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return np.asarray(self.dh.alpha_rad, dtype=float)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.asarray(self.limits.position_lower_rad, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.asarray(self.limits.position_upper_rad, dtype=float)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return np.asarray(self.limits.velocity_rad_s, dtype=float)
+
+
+def load_ur5(path: str | Path | None = None) -> UR5Kinematics:
+    """Load the UR5 DH table and limits (default models/ur5_dh.yaml) strictly."""
+    p = Path(path) if path is not None else DEFAULT_UR5_DH
+    try:
+        return from_dict(UR5Kinematics, load_yaml(p))
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+
+
+_DEFAULT: UR5Kinematics | None = None
+
+
+def default_ur5() -> UR5Kinematics:
+    """The default UR5 (cached)."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = load_ur5()
+    return _DEFAULT
+
+
+# --- forward kinematics -----------------------------------------------------------------
+def dh_transform(theta, d, a, alpha) -> np.ndarray:
+    """Standard DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha); theta may be an array."""
+    theta = np.asarray(theta, dtype=float)
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0] = ct
+    T[..., 0, 1] = -st * ca
+    T[..., 0, 2] = st * sa
+    T[..., 0, 3] = a * ct
+    T[..., 1, 0] = st
+    T[..., 1, 1] = ct * ca
+    T[..., 1, 2] = -ct * sa
+    T[..., 1, 3] = a * st
+    T[..., 2, 1] = sa
+    T[..., 2, 2] = ca
+    T[..., 2, 3] = d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def fk(q, kin: UR5Kinematics | None = None) -> np.ndarray:
+    """Pose of the flange F in the base B: ``q`` of shape (..., 6) -> (..., 4, 4)."""
+    kin = kin or default_ur5()
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1] != 6:
+        raise KinematicsError(f"q must have 6 joint values in its last axis, got {q.shape}")
+    d, a, al = kin.d, kin.a, kin.alpha
+    T = dh_transform(q[..., 0], d[0], a[0], al[0])
+    for i in range(1, 6):
+        T = T @ dh_transform(q[..., i], d[i], a[i], al[i])
+    return T
+
+
+def fk_frames(q, kin: UR5Kinematics | None = None) -> np.ndarray:
+    """Poses of DH frames 0..6 in B for one configuration ``q`` (6,) -> (7, 4, 4)."""
+    kin = kin or default_ur5()
+    out = [np.eye(4)]
+    for i in range(6):
+        out.append(out[-1] @ dh_transform(q[i], kin.d[i], kin.a[i], kin.alpha[i]))
+    return np.array(out)
+
+
+# --- inverse kinematics -----------------------------------------------------------------
+def _inv(T: np.ndarray) -> np.ndarray:
+    R = T[..., :3, :3]
+    Ti = np.zeros_like(T)
+    Rt = np.swapaxes(R, -1, -2)
+    Ti[..., :3, :3] = Rt
+    Ti[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    Ti[..., 3, 3] = 1.0
+    return Ti
+
+
+def _ik_branch(T: np.ndarray, T60: np.ndarray, kin: UR5Kinematics, branch: int, q6_singular):
+    """Solution of one branch for poses T (N, 4, 4): ``(q (N, 6), valid (N,))``."""
+    sign1 = -1.0 if branch & 4 else 1.0
+    sign5 = -1.0 if branch & 2 else 1.0
+    sign3 = -1.0 if branch & 1 else 1.0
+    d1, _, _, d4, d5, d6 = kin.d
+    a2, a3 = kin.a[1], kin.a[2]
+    # q1: the wrist centre P05 = P06 - d6 z6 must lie on a tangent of the circle of radius d4.
+    p06 = T[:, :3, 3]
+    p05 = p06 - d6 * T[:, :3, 2]
+    r = np.hypot(p05[:, 0], p05[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c1arg = d4 / r
+    ok = np.abs(c1arg) <= 1 + _ACOS_TOL
+    q1 = np.arctan2(p05[:, 1], p05[:, 0]) + sign1 * np.arccos(np.clip(c1arg, -1, 1)) + np.pi / 2
+    s1, c1 = np.sin(q1), np.cos(q1)
+    # q5 from the flange position along the q1-dependent normal.
+    c5 = (p06[:, 0] * s1 - p06[:, 1] * c1 - d4) / d6
+    ok &= np.abs(c5) <= 1 + _ACOS_TOL
+    q5 = sign5 * np.arccos(np.clip(c5, -1, 1))
+    s5 = np.sin(q5)
+    sing = np.abs(s5) < 1e-12
+    s5safe = np.where(sing, 1.0, s5)
+    X60, Y60 = T60[:, :3, 0], T60[:, :3, 1]
+    q6 = np.arctan2(
+        (-X60[:, 1] * s1 + Y60[:, 1] * c1) / s5safe, (X60[:, 0] * s1 - Y60[:, 0] * c1) / s5safe
+    )
+    q6 = np.where(sing, q6_singular, q6)
+    # T14 = T01^-1 T06 (T45 T56)^-1: a planar 3R problem for q2, q3, q4.
+    T01 = dh_transform(q1, d1, 0.0, np.pi / 2)
+    T46 = dh_transform(q5, d5, 0.0, -np.pi / 2) @ dh_transform(q6, d6, 0.0, 0.0)
+    T14 = _inv(T01) @ T @ _inv(T46)
+    P13 = T14[:, :3, 3] - d4 * T14[:, :3, 1]
+    L2 = np.einsum("ij,ij->i", P13, P13)
+    c3 = (L2 - a2 * a2 - a3 * a3) / (2 * a2 * a3)
+    ok &= np.abs(c3) <= 1 + _ACOS_TOL
+    q3 = sign3 * np.arccos(np.clip(c3, -1, 1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q2 = -np.arctan2(P13[:, 1], -P13[:, 0]) + np.arcsin(
+            np.clip(a3 * np.sin(q3) / np.sqrt(L2), -1, 1)
+        )
+    T13 = dh_transform(q2, 0.0, a2, 0.0) @ dh_transform(q3, 0.0, a3, 0.0)
+    T34 = _inv(T13) @ T14
+    q4 = np.arctan2(T34[:, 1, 0], T34[:, 0, 0])
+    q = np.stack([q1, q2, q3, q4, q5, q6], axis=1)
+    q = np.pi - (np.pi - q) % (2 * np.pi)  # wrap to (-pi, pi]
+    q[~ok] = np.nan
+    return q, ok
+
+
+def _as_pose_stack(X_BF) -> tuple[np.ndarray, bool]:
+    T = np.asarray(X_BF, dtype=float)
+    if T.shape[-2:] != (4, 4):
+        raise KinematicsError(f"poses must have shape (..., 4, 4), got {T.shape}")
+    single = T.ndim == 2
+    return (T[None] if single else T.reshape(-1, 4, 4)), single
+
+
+def ik(X_BF, kin: UR5Kinematics | None = None, q6_singular: float = 0.0):
+    """All closed-form inverse-kinematics solutions of flange poses.
+
+    Args:
+        X_BF: flange poses in the base, shape (4, 4) or (N, 4, 4).
+        kin: the arm (default UR5).
+        q6_singular: value of q6 used where the wrist is singular (sin q5 = 0), where only
+            q4 + q6 is determined.
+
+    Returns:
+        ``(Q, valid)``: joint solutions of shape (8, 6) or (N, 8, 6), every angle in
+        (-pi, pi], indexed by branch (``BRANCH_NAMES``), and a boolean (8,) / (N, 8) mask of
+        the branches that exist (a pose out of reach has none). Invalid entries are NaN.
+    """
+    kin = kin or default_ur5()
+    T, single = _as_pose_stack(X_BF)
+    T60 = _inv(T)
+    sols = [_ik_branch(T, T60, kin, b, q6_singular) for b in range(8)]
+    Q = np.stack([s[0] for s in sols], axis=1)
+    valid = np.stack([s[1] for s in sols], axis=1)
+    if single:
+        return Q[0], valid[0]
+    return Q, valid
+
+
+def ik_branch(X_BF, branch: int, kin: UR5Kinematics | None = None, q6_singular: float = 0.0):
+    """The solution of one branch: ``(q (..., 6), valid (...))``, NaN where it does not exist."""
+    if not (isinstance(branch, (int, np.integer)) and 0 <= branch < 8):
+        raise KinematicsError(f"branch must be an integer in [0, 7], got {branch!r}")
+    kin = kin or default_ur5()
+    T, single = _as_pose_stack(X_BF)
+    q, ok = _ik_branch(T, _inv(T), kin, int(branch), q6_singular)
+    if single:
+        return q[0], ok[0]
+    return q, ok
+
+
+def pose_error(X_a: np.ndarray, X_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position error (m) and rotation error (rad) between poses (..., 4, 4)."""
+    dp = np.linalg.norm(X_a[..., :3, 3] - X_b[..., :3, 3], axis=-1)
+    Rrel = np.swapaxes(X_a[..., :3, :3], -1, -2) @ X_b[..., :3, :3]
+    # Small-angle-safe: ||R - I||_F / sqrt(2) equals 2 sin(angle/2) ~ angle.
+    dr = np.linalg.norm(Rrel - np.eye(3), axis=(-2, -1)) / np.sqrt(2)
+    return dp, dr

@@ -1,0 +1,675 @@
+"""The paper's three-movement insertion as a timed path of the pipe in the hole frame.
+
+Geometry (all in the hole frame H of ../shared/DESIGN.md; docs/trajectory.md has a figure):
+
+* H: origin at the centre of the bore's entry face, +z_H out of the fitting towards the
+  arriving pipe, +x_H world up, y_H = z_H x x_H. The fitting's material is z_H < 0.
+* P: pipe end-face frame, origin at the centre of the end face, +z_P along the pipe axis out
+  of the end face (the insertion direction). Aligned (theta = 0): z_P = -z_H and x_P = x_H,
+  i.e. ``R_HP0 = diag(1, -1, -1)``.
+* theta: the pipe's orientation is ``R_HP = Ry(theta) R_HP0`` (a positive rotation about
+  +y_H), so ``z_P = (-sin theta, 0, -cos theta)``: the insertion direction points down, the
+  back of the pipe is higher, and the *upper* edge of the end face leads. Movement 2 (back to
+  theta = 0 about the rotation point) then lifts the end face by ``y sin theta``, pushing up
+  the fitting, whose compliance (the feeder) lets it slide up only.
+* phi: movement 1 runs along ``a = Ry(phi) (-z_H) = (-sin phi, 0, -cos phi)``, i.e. from
+  above and in front of the fitting, down towards it. phi = theta moves along the pipe axis.
+* x: x_H coordinate of the end-face centre at first touch (positive = above the bore axis).
+* y: the rotation point is on the pipe axis, y behind the end face: ``c - y z_P``.
+* First touch (ideal parts): the lowest point of the pipe, i.e. the point of the end rim
+  nearest the fitting, lies on the entry-face plane z_H = 0 and no part of the pipe is at
+  z_H < 0. That point is ``c + R (cos theta, 0, -sin theta)``, so ``c_z = R sin theta``.
+* End of movement 3: z_P = -z_H, end-face centre at the commanded depth inside the bore,
+  ``c_z = -insertion_depth_m``, at the x_H offset ``x + y sin theta`` left by movement 2.
+
+Timing: each movement is rest-to-rest (velocity zero at every join, so velocity is
+continuous) with a trapezoidal (default) or quintic profile under linear / angular speed and
+acceleration limits (``MotionTiming``, numbers in models/default_motion.yaml).
+
+Pure numpy: nothing here imports pydrake (the module drives the real robot too).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from pih_drake.config import ConfigError, from_dict, load_yaml
+from pih_drake.params import ActionParams, ParameterError
+from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
+
+DEFAULT_MOTION = MODELS_DIR / "default_motion.yaml"
+
+#: Names of the three movements, in order (the paper's movements 1, 2, 3).
+SEGMENT_NAMES: tuple[str, str, str] = ("approach", "rotation", "insertion")
+
+#: Orientation of P in H with the pipe aligned to the bore (z_P = -z_H, x_P = x_H).
+R_HP0 = np.diag([1.0, -1.0, -1.0])
+
+#: Default sample rate of ``InsertionPath.times`` (the UR CB3 controller rate).
+DEFAULT_RATE_HZ = 125.0
+
+
+# --- configuration ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class MotionTiming:
+    """Distances and limits of the insertion motion (SI units: m, s, deg).
+
+    Linear limits apply to the pipe end-face centre (origin of P); angular limits to the
+    rotation of movement 2. Defaults are brisk but within what a UR5 does comfortably, and
+    keep the contact phase short (simulation cost grows with simulated contact time).
+
+    Attributes:
+        approach_distance_m: length of movement 1, from the start pose to first touch.
+        insertion_depth_m: depth of the end-face centre past the entry face at the end of
+            movement 3 (must lie within the bore depth).
+        linear_speed_m_s: speed limit of movement 1 (and of the end-face centre in 2).
+        insertion_speed_m_s: speed limit of movement 3.
+        linear_accel_m_s2: acceleration limit of the end-face centre (all movements).
+        angular_speed_deg_s: angular speed limit of movement 2.
+        angular_accel_deg_s2: angular acceleration limit of movement 2.
+        profile: ``"trapezoid"`` (constant acceleration phases, shortest time) or
+            ``"quintic"`` (minimum-jerk, continuous acceleration, slower for equal limits).
+    """
+
+    approach_distance_m: float = 0.015
+    insertion_depth_m: float = 0.015
+    linear_speed_m_s: float = 0.03
+    insertion_speed_m_s: float = 0.025
+    linear_accel_m_s2: float = 0.5
+    angular_speed_deg_s: float = 45.0
+    angular_accel_deg_s2: float = 360.0
+    profile: Literal["trapezoid", "quintic"] = "trapezoid"
+
+    def __post_init__(self) -> None:
+        checks = {
+            "approach_distance_m": (0.0, 0.5),
+            "insertion_depth_m": (1e-6, 0.5),
+            "linear_speed_m_s": (1e-6, 1.0),
+            "insertion_speed_m_s": (1e-6, 1.0),
+            "linear_accel_m_s2": (1e-6, 20.0),
+            "angular_speed_deg_s": (1e-6, 180.0),
+            "angular_accel_deg_s2": (1e-6, 5000.0),
+        }
+        for name, (lo, hi) in checks.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {v!r}")
+        if self.profile not in ("trapezoid", "quintic"):
+            raise ConfigError(f"profile must be 'trapezoid' or 'quintic', got {self.profile!r}")
+
+
+def load_motion(path: str | Path | None = None) -> MotionTiming:
+    """Load motion timing from YAML (default models/default_motion.yaml), strictly."""
+    p = Path(path) if path is not None else DEFAULT_MOTION
+    try:
+        return from_dict(MotionTiming, load_yaml(p))
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+
+
+@dataclass(frozen=True)
+class PathGeometry:
+    """The part dimensions the planner needs (metres)."""
+
+    pipe_radius_m: float = 0.006
+    pipe_length_m: float = 0.120
+    bore_radius_m: float = 0.0064
+    bore_depth_m: float = 0.020
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> PathGeometry:
+        return cls(
+            pipe_radius_m=scenario.pipe.radius_m,
+            pipe_length_m=scenario.pipe.length_m,
+            bore_radius_m=scenario.fitting.bore_radius_m,
+            bore_depth_m=scenario.fitting.bore_depth_m,
+        )
+
+
+class PlanningError(ValueError):
+    """The requested insertion cannot be planned (one-line message)."""
+
+
+# --- small maths ------------------------------------------------------------------------
+def rot_y(angle_rad) -> np.ndarray:
+    """Rotation about y by ``angle_rad`` (scalar or array) -> (..., 3, 3)."""
+    a = np.asarray(angle_rad, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 0, 0] = c
+    R[..., 0, 2] = s
+    R[..., 1, 1] = 1.0
+    R[..., 2, 0] = -s
+    R[..., 2, 2] = c
+    return R
+
+
+def pipe_axis(theta_rad) -> np.ndarray:
+    """z_P in H for tilt ``theta_rad``: ``(-sin theta, 0, -cos theta)``."""
+    t = np.asarray(theta_rad, dtype=float)
+    return np.stack([-np.sin(t), np.zeros_like(t), -np.cos(t)], axis=-1)
+
+
+def leading_rim_point(c: np.ndarray, theta_rad: float, radius_m: float) -> np.ndarray:
+    """Point of the end rim with the lowest z_H (nearest the fitting) for end-face centre c."""
+    return np.asarray(c, dtype=float) + radius_m * np.array(
+        [np.cos(theta_rad), 0.0, -np.sin(theta_rad)]
+    )
+
+
+class Profile:
+    """Rest-to-rest scalar motion over ``distance`` under speed / acceleration limits."""
+
+    def __init__(self, distance: float, v_max: float, a_max: float, kind: str = "trapezoid"):
+        self.distance = float(distance)
+        self.kind = kind
+        D = self.distance
+        if D <= 0.0:
+            self.duration = 0.0
+            return
+        if kind == "quintic":
+            # Minimum-jerk s = D (10u^3 - 15u^4 + 6u^5): peak v = 15/8 D/T, peak a = 10/sqrt(3) D/T^2.
+            self.duration = max(
+                15.0 / 8.0 * D / v_max, math.sqrt(10.0 / math.sqrt(3.0) * D / a_max)
+            )
+        else:
+            if D >= v_max * v_max / a_max:
+                self.t_acc = v_max / a_max
+                self.v_peak = v_max
+                self.duration = D / v_max + self.t_acc
+            else:  # triangular
+                self.t_acc = math.sqrt(D / a_max)
+                self.v_peak = a_max * self.t_acc
+                self.duration = 2 * self.t_acc
+            self.a = self.v_peak / self.t_acc
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at times ``t`` (clamped to [0, duration])."""
+        t = np.asarray(t, dtype=float)
+        if self.duration == 0.0:
+            z = np.zeros_like(t)
+            return z, z, z
+        T, D = self.duration, self.distance
+        t = np.clip(t, 0.0, T)
+        if self.kind == "quintic":
+            u = t / T
+            s = D * (10 * u**3 - 15 * u**4 + 6 * u**5)
+            sd = D / T * (30 * u**2 - 60 * u**3 + 30 * u**4)
+            sdd = D / T**2 * (60 * u - 180 * u**2 + 120 * u**3)
+            return s, sd, sdd
+        ta, vp, a = self.t_acc, self.v_peak, self.a
+        td = T - ta  # start of deceleration
+        s = np.where(
+            t < ta,
+            0.5 * a * t**2,
+            np.where(t <= td, 0.5 * a * ta**2 + vp * (t - ta), D - 0.5 * a * (T - t) ** 2),
+        )
+        sd = np.where(t < ta, a * t, np.where(t <= td, vp, a * (T - t)))
+        sdd = np.where(t < ta, a, np.where(t <= td, 0.0, -a))
+        return s, sd, sdd
+
+
+# --- the path ---------------------------------------------------------------------------
+class InsertionPath:
+    """Timed pose of the pipe end-face frame P in the hole frame H (metres, seconds).
+
+    Built by ``plan_insertion``. Key poses (4x4, P in H): ``X_start`` (approach start),
+    ``X_touch`` (end of movement 1), ``X_aligned`` (end of movement 2), ``X_end`` (end of
+    movement 3). ``segment_times`` = [0, t_touch, t_aligned, t_end].
+    """
+
+    def __init__(
+        self,
+        params: ActionParams,
+        geometry: PathGeometry,
+        timing: MotionTiming,
+        rate_hz: float = DEFAULT_RATE_HZ,
+    ):
+        self.params = params
+        self.geometry = geometry
+        self.timing = timing
+        self.rate_hz = float(rate_hz)
+        R = geometry.pipe_radius_m
+        th = math.radians(params.theta_deg)
+        ph = math.radians(params.phi_deg)
+        y = params.y_mm * 1e-3
+        self.theta_rad, self.phi_rad, self.y_m = th, ph, y
+        #: Unit direction of movement 1 in H.
+        self.approach_dir = np.array([-math.sin(ph), 0.0, -math.cos(ph)])
+        self.c_touch = np.array([params.x_mm * 1e-3, 0.0, R * math.sin(th)])
+        self.c_start = self.c_touch - timing.approach_distance_m * self.approach_dir
+        self.rotation_point = self.c_touch - y * pipe_axis(th)
+        self.c_aligned = self.rotation_point + y * pipe_axis(0.0)
+        self.c_end = np.array([self.c_aligned[0], 0.0, -timing.insertion_depth_m])
+
+        v_lin, a_lin = timing.linear_speed_m_s, timing.linear_accel_m_s2
+        w_max = math.radians(timing.angular_speed_deg_s)
+        al_max = math.radians(timing.angular_accel_deg_s2)
+        if y > 0:
+            # Keep the end-face centre (radius y about the rotation point) within the linear
+            # limits too: |v| = y w, |a| = y sqrt(alpha^2 + w^4).
+            w_max = min(w_max, v_lin / y)
+            al_max = min(al_max, math.sqrt(max((a_lin / y) ** 2 - w_max**4, 1e-12)))
+        kind = timing.profile
+        self.profiles = (
+            Profile(timing.approach_distance_m, v_lin, a_lin, kind),
+            Profile(th, w_max, al_max, kind),
+            Profile(self.c_aligned[2] - self.c_end[2], timing.insertion_speed_m_s, a_lin, kind),
+        )
+        durations = [p.duration for p in self.profiles]
+        self.segment_times = np.concatenate([[0.0], np.cumsum(durations)])
+
+    # -- summary ----------------------------------------------------------------------
+    @property
+    def duration(self) -> float:
+        return float(self.segment_times[-1])
+
+    @property
+    def segments(self) -> list[tuple[str, float, float]]:
+        """``[(name, t_start, t_end), ...]`` for the three movements."""
+        st = self.segment_times
+        return [(n, float(st[i]), float(st[i + 1])) for i, n in enumerate(SEGMENT_NAMES)]
+
+    @property
+    def final_offset_m(self) -> float:
+        """x_H offset of the pipe axis from the bore axis during movement 3 (ideal parts)."""
+        return float(self.c_aligned[0])
+
+    @property
+    def times(self) -> np.ndarray:
+        """Sample times at ``rate_hz`` from 0 to ``duration`` (last sample at the end)."""
+        return sample_times(self.duration, self.rate_hz)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(N, 4, 4) poses of P in H at ``times``."""
+        return self.poses_at(self.times)
+
+    def sample(self, rate_hz: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(times (N,), poses (N, 4, 4))`` at ``rate_hz`` (default ``self.rate_hz``)."""
+        t = sample_times(self.duration, rate_hz or self.rate_hz)
+        return t, self.poses_at(t)
+
+    def segment_index(self, t) -> np.ndarray:
+        """Index (0, 1, 2) of the movement at time(s) t; joins belong to the later one."""
+        t = np.asarray(t, dtype=float)
+        return np.clip(np.searchsorted(self.segment_times, t, side="right") - 1, 0, 2)
+
+    # -- evaluation -------------------------------------------------------------------
+    def state_at(self, t):
+        """Pose, twist and acceleration of P in H at time(s) t.
+
+        Returns:
+            ``(X (...,4,4), v (...,3), w (...,3), a (...,3), alpha (...,3))``: pose, linear
+            velocity of the origin of P, angular velocity, linear and angular acceleration,
+            all expressed in H. Times are clamped to [0, duration].
+        """
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        shape = t.shape
+        t = t.ravel()
+        seg = self.segment_index(t)
+        n = t.size
+        c = np.zeros((n, 3))
+        v = np.zeros((n, 3))
+        acc = np.zeros((n, 3))
+        w = np.zeros((n, 3))
+        alpha = np.zeros((n, 3))
+        beta = np.zeros(n)
+        st = self.segment_times
+
+        m = seg == 0
+        s, sd, sdd = self.profiles[0](t[m] - st[0])
+        c[m] = self.c_start + s[:, None] * self.approach_dir
+        v[m] = sd[:, None] * self.approach_dir
+        acc[m] = sdd[:, None] * self.approach_dir
+        beta[m] = self.theta_rad
+
+        m = seg == 1
+        s, sd, sdd = self.profiles[1](t[m] - st[1])
+        b = self.theta_rad - s
+        bd, bdd = -sd, -sdd
+        zp = pipe_axis(b)
+        dz = np.stack([-np.cos(b), np.zeros_like(b), np.sin(b)], axis=-1)  # d z_P / d beta
+        c[m] = self.rotation_point + self.y_m * zp
+        v[m] = self.y_m * dz * bd[:, None]
+        acc[m] = self.y_m * (dz * bdd[:, None] - zp * (bd**2)[:, None])
+        w[m, 1] = bd
+        alpha[m, 1] = bdd
+        beta[m] = b
+
+        m = seg == 2
+        s, sd, sdd = self.profiles[2](t[m] - st[2])
+        down = np.array([0.0, 0.0, -1.0])
+        c[m] = self.c_aligned + s[:, None] * down
+        v[m] = sd[:, None] * down
+        acc[m] = sdd[:, None] * down
+        beta[m] = 0.0
+
+        X = np.zeros((n, 4, 4))
+        X[:, :3, :3] = rot_y(beta) @ R_HP0
+        X[:, :3, 3] = c
+        X[:, 3, 3] = 1.0
+        return (
+            X.reshape(shape + (4, 4)),
+            v.reshape(shape + (3,)),
+            w.reshape(shape + (3,)),
+            acc.reshape(shape + (3,)),
+            alpha.reshape(shape + (3,)),
+        )
+
+    def poses_at(self, t) -> np.ndarray:
+        """Poses of P in H at times ``t`` (array) -> (..., 4, 4)."""
+        return self.state_at(t)[0]
+
+    def pose_at(self, t: float) -> np.ndarray:
+        """4x4 pose of P in H at time ``t`` (seconds; clamped to [0, duration])."""
+        return self.state_at(float(t))[0]
+
+    def velocity_at(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Linear velocity of the origin of P and angular velocity of P, in H."""
+        _, v, w, _, _ = self.state_at(t)
+        return v, w
+
+    @property
+    def X_start(self) -> np.ndarray:
+        return self.pose_at(0.0)
+
+    @property
+    def X_touch(self) -> np.ndarray:
+        return self.pose_at(self.segment_times[1])
+
+    @property
+    def X_aligned(self) -> np.ndarray:
+        return self.pose_at(self.segment_times[2])
+
+    @property
+    def X_end(self) -> np.ndarray:
+        return self.pose_at(self.duration)
+
+    def __repr__(self) -> str:
+        p = self.params
+        return (
+            f"InsertionPath(x={p.x_mm:g} mm, theta={p.theta_deg:g} deg, phi={p.phi_deg:g} deg,"
+            f" y={p.y_mm:g} mm, duration={self.duration:.3f} s)"
+        )
+
+
+def sample_times(duration: float, rate_hz: float) -> np.ndarray:
+    """Uniform times ``k / rate_hz`` covering [0, duration]; the last one is ``duration``."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise PlanningError(f"rate_hz must be a positive number, got {rate_hz!r}")
+    n = int(math.ceil(duration * rate_hz - 1e-9))
+    return np.minimum(np.arange(n + 1) / rate_hz, duration)
+
+
+def _as_params(params) -> ActionParams:
+    if isinstance(params, ActionParams):
+        return params
+    if isinstance(params, Mapping):
+        return ActionParams.from_mapping(params)
+    try:
+        return ActionParams(*params)
+    except TypeError:
+        raise ParameterError(
+            f"params must be ActionParams, a mapping or a tuple, got {params!r}"
+        ) from None
+
+
+def _as_geometry(geometry) -> PathGeometry:
+    if geometry is None:
+        return PathGeometry.from_scenario(load_scenario())
+    if isinstance(geometry, Scenario):
+        return PathGeometry.from_scenario(geometry)
+    if isinstance(geometry, PathGeometry):
+        return geometry
+    raise PlanningError(f"geometry must be a Scenario or PathGeometry, got {type(geometry)}")
+
+
+_DEFAULT_TIMING: MotionTiming | None = None
+
+
+def default_timing() -> MotionTiming:
+    """The motion defaults of models/default_motion.yaml (cached)."""
+    global _DEFAULT_TIMING
+    if _DEFAULT_TIMING is None:
+        _DEFAULT_TIMING = load_motion()
+    return _DEFAULT_TIMING
+
+
+def plan_insertion(
+    params,
+    geometry: Scenario | PathGeometry | None = None,
+    timing: MotionTiming | None = None,
+    rate_hz: float = DEFAULT_RATE_HZ,
+) -> InsertionPath:
+    """Plan the ideal three-movement insertion for one parameter set.
+
+    Args:
+        params: ``ActionParams`` (or a mapping / tuple of x_mm, theta_deg, phi_deg, y_mm).
+        geometry: the cell (``Scenario``) or just its part sizes (``PathGeometry``); default
+            the default cell.
+        timing: distances and limits; default models/default_motion.yaml.
+        rate_hz: sample rate of ``InsertionPath.times``.
+
+    Raises:
+        ParameterError: a parameter is NaN or out of range.
+        PlanningError: the commanded depth exceeds the bore or y exceeds the pipe length.
+    """
+    p = _as_params(params)
+    g = _as_geometry(geometry)
+    tm = timing if timing is not None else default_timing()
+    if tm.insertion_depth_m > g.bore_depth_m:
+        raise PlanningError(
+            f"insertion_depth_m must be <= the bore depth {g.bore_depth_m:g} m, "
+            f"got {tm.insertion_depth_m:g}"
+        )
+    if p.y_mm * 1e-3 > g.pipe_length_m:
+        raise PlanningError(
+            f"y_mm must be <= the pipe length {g.pipe_length_m * 1e3:g} mm, got {p.y_mm:g}"
+        )
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise PlanningError(f"rate_hz must be a positive number, got {rate_hz!r}")
+    return InsertionPath(p, g, tm, rate_hz)
+
+
+# --- mapping to the robot ---------------------------------------------------------------
+def inv_pose(X: np.ndarray) -> np.ndarray:
+    """Inverse of rigid transforms (..., 4, 4)."""
+    X = np.asarray(X, dtype=float)
+    Xi = np.zeros_like(X)
+    Rt = np.swapaxes(X[..., :3, :3], -1, -2)
+    Xi[..., :3, :3] = Rt
+    Xi[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, X[..., :3, 3])
+    Xi[..., 3, 3] = 1.0
+    return Xi
+
+
+def tcp_poses(X_HP: np.ndarray, X_BH: np.ndarray, X_TP: np.ndarray) -> np.ndarray:
+    """TCP poses in the UR5 base for pipe poses in H: ``X_BT = X_BH X_HP X_TP^-1``.
+
+    Args:
+        X_HP: (..., 4, 4) poses of P in H (e.g. ``path.poses_at(t)``).
+        X_BH: hole in the base (``scenario.X_BH``, fitting at rest).
+        X_TP: pipe end face in the TCP (``scenario.X_TP``, nominal unperturbed grasp).
+    """
+    return np.asarray(X_BH) @ np.asarray(X_HP) @ inv_pose(X_TP)
+
+
+def tcp_path(
+    path: InsertionPath, scenario: Scenario | None = None, rate_hz: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(times, X_BT (N, 4, 4))``: the TCP path in the UR5 base for the scenario's cell."""
+    sc = scenario if scenario is not None else load_scenario()
+    t, X_HP = path.sample(rate_hz)
+    return t, tcp_poses(X_HP, sc.X_BH, sc.X_TP)
+
+
+def flange_poses(X_BT: np.ndarray, X_FT: np.ndarray) -> np.ndarray:
+    """Flange poses in the base for TCP poses: ``X_BF = X_BT X_FT^-1``."""
+    return np.asarray(X_BT) @ inv_pose(X_FT)
+
+
+# --- joint space --------------------------------------------------------------------------
+#: Default IK branch in the default cell: shoulder+/wrist+/elbow+ = elbow up (elbow above the
+#: shoulder-wrist line, upper arm leaning back over the base), wrist above the flange, every
+#: link well above the table. Works for every point of ParameterGrid.paper() (tests).
+DEFAULT_BRANCH = 0
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """A joint-space path: unpacks as ``times, q = joint_path(...)``.
+
+    Attributes:
+        times: (N,) seconds.
+        q: (N, 6) joint angles (radians), continuous (unwrapped) along the path.
+        branch: the IK branch followed (``kinematics.BRANCH_NAMES``).
+        X_BT: (N, 4, 4) TCP poses in the base the joints reproduce.
+        qd_max: (6,) largest finite-difference joint speed per joint (rad/s).
+    """
+
+    times: np.ndarray
+    q: np.ndarray
+    branch: int
+    X_BT: np.ndarray
+    qd_max: np.ndarray
+
+    def __iter__(self):
+        yield self.times
+        yield self.q
+
+
+def _seg_name(path: InsertionPath | None, t: float) -> str:
+    if path is None:
+        return ""
+    return f" ({SEGMENT_NAMES[int(path.segment_index(t))]})"
+
+
+def follow_branch(
+    times: np.ndarray,
+    X_BF: np.ndarray,
+    kin=None,
+    q_seed=None,
+    branch: int | None = None,
+    path: InsertionPath | None = None,
+):
+    """Joint path of flange poses on one continuous IK branch, with limits checked.
+
+    Args:
+        times: (N,) increasing times, seconds.
+        X_BF: (N, 4, 4) flange poses in the base.
+        kin: the arm (default UR5 of models/ur5_dh.yaml).
+        q_seed: optional (6,) configuration; the branch whose first solution is nearest to
+            it is followed and the path is shifted by whole turns to start nearest to it.
+        branch: branch to follow when no seed is given (default ``DEFAULT_BRANCH``).
+        path: only used to name the movement in error messages.
+
+    Returns:
+        ``(q (N, 6), branch, qd_max (6,))``.
+
+    Raises:
+        UnreachableError: a pose has no solution on the branch, or a joint position or
+            velocity limit is broken (one line, with the time and joint).
+    """
+    from pih_drake import kinematics as K
+
+    kin = kin or K.default_ur5()
+    times = np.asarray(times, dtype=float)
+    if q_seed is not None:
+        seed = np.asarray(q_seed, dtype=float)
+        if seed.shape != (6,) or not np.all(np.isfinite(seed)):
+            raise K.KinematicsError(f"q_seed must be 6 finite joint angles, got {q_seed!r}")
+        Q0, ok0 = K.ik(X_BF[0], kin)
+        if not ok0.any():
+            raise K.UnreachableError(
+                f"start pose at t={times[0]:.3f} s{_seg_name(path, times[0])} is out of reach"
+            )
+        dist = np.abs(_wrap(Q0 - seed)).max(axis=1)
+        dist[~ok0] = np.inf
+        branch = int(np.argmin(dist))
+    elif branch is None:
+        branch = DEFAULT_BRANCH
+    q, ok = K.ik_branch(X_BF, branch, kin)
+    if not ok.all():
+        i = int(np.argmin(ok))
+        _, any_ok = K.ik(X_BF[i], kin)
+        t = times[i]
+        if any_ok.any():
+            others = ", ".join(K.BRANCH_NAMES[b] for b in np.flatnonzero(any_ok))
+            raise K.UnreachableError(
+                f"pose at t={t:.3f} s{_seg_name(path, t)} has no IK solution on branch "
+                f"{K.BRANCH_NAMES[branch]} (reachable on: {others})"
+            )
+        raise K.UnreachableError(
+            f"pose at t={t:.3f} s{_seg_name(path, t)} is out of reach of the UR5 "
+            f"(flange at {np.round(X_BF[i, :3, 3], 4).tolist()} m in the base)"
+        )
+    q = np.unwrap(q, axis=0)
+    if q_seed is not None:
+        q = q - 2 * np.pi * np.round((q[0] - seed) / (2 * np.pi))
+    lo, hi = kin.lower, kin.upper
+    bad = (q < lo - 1e-12) | (q > hi + 1e-12)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise K.UnreachableError(
+            f"joint {j + 1} at {q[i, j]:.4f} rad leaves its limits [{lo[j]:.4f}, {hi[j]:.4f}] "
+            f"at t={times[i]:.3f} s{_seg_name(path, times[i])}"
+        )
+    if len(times) > 1:
+        dt = np.diff(times)
+        qd = np.abs(np.diff(q, axis=0)) / dt[:, None]
+        qd_max = qd.max(axis=0)
+        vel = kin.velocity
+        over = qd > vel
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            raise K.UnreachableError(
+                f"joint {j + 1} speed {qd[i, j]:.3f} rad/s exceeds its limit {vel[j]:.3f} rad/s "
+                f"at t={times[i]:.3f} s{_seg_name(path, times[i])} (near a singularity?)"
+            )
+    else:
+        qd_max = np.zeros(6)
+    return q, branch, qd_max
+
+
+def _wrap(a):
+    return np.pi - (np.pi - np.asarray(a)) % (2 * np.pi)
+
+
+def joint_path(
+    path: InsertionPath,
+    scenario: Scenario | None = None,
+    rate_hz: float | None = None,
+    q_seed=None,
+    kin=None,
+    branch: int | None = None,
+) -> JointPath:
+    """UR5 joint path of an insertion path in a cell, on one continuous IK branch.
+
+    Args:
+        path: from ``plan_insertion``.
+        scenario: the cell (X_BH, X_TP, X_FT); default the default cell.
+        rate_hz: sample rate (default ``path.rate_hz``, 125 Hz).
+        q_seed: optional configuration to start near (chooses the branch).
+        kin: the arm (default models/ur5_dh.yaml).
+        branch: the branch when no seed is given (default ``DEFAULT_BRANCH``).
+
+    Returns:
+        ``JointPath``; ``times, q = joint_path(path)`` unpacks it.
+
+    Raises:
+        UnreachableError: a pose is out of reach or a joint limit is broken (one line).
+    """
+    sc = scenario if scenario is not None else load_scenario()
+    t, X_BT = tcp_path(path, sc, rate_hz)
+    X_BF = flange_poses(X_BT, sc.X_FT)
+    q, b, qd_max = follow_branch(t, X_BF, kin=kin, q_seed=q_seed, branch=branch, path=path)
+    return JointPath(times=t, q=q, branch=b, X_BT=X_BT, qd_max=qd_max)
