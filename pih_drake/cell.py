@@ -182,6 +182,8 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
     :func:`build_cell`. The returned Cell has ``diagram=None`` until the caller builds.
     """
     s = scenario if scenario is not None else load_scenario()
+    package_dir = _package_dir(s)
+    directives = _load_directives(s, package_dir)  # fails before any plant is made
     cfg = MultibodyPlantConfig(
         time_step=s.sim.time_step_s,
         discrete_contact_approximation=s.contact.discrete_approximation,
@@ -190,9 +192,8 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
     plant, scene_graph = AddMultibodyPlant(cfg, builder)
     plant.set_name("plant")
     parser = Parser(plant)
-    package_dir = _package_dir(s)
+    parser.SetStrictParsing()  # a parser warning is an error: the models must be clean
     parser.package_map().Add("pih_drake", str(package_dir))
-    directives = _load_directives(s, package_dir)
     ProcessModelDirectives(directives, plant, parser)
     inst = {
         n: plant.GetModelInstanceByName(n)
@@ -284,7 +285,8 @@ def build_cell(scenario: Scenario | None = None, meshcat: Meshcat | None = None)
     """Build the cell diagram (call once per process; reuse contexts).
 
     Exported diagram ports: inputs ``ur5.desired_state`` (12: q, v of the arm, DH order) and
-    ``ur5.actuation`` (6, feed-forward torque added to the PD output); outputs ``state``
+    ``ur5.actuation`` (6, feed-forward torque added to the PD output; unconnected = zero),
+    ``applied_generalized_force`` (plant nv; unconnected = zero); outputs ``state``
     (plant state), ``ur5.state`` and ``contact_results``.
 
     Args:
@@ -296,6 +298,9 @@ def build_cell(scenario: Scenario | None = None, meshcat: Meshcat | None = None)
     plant = cell.plant
     builder.ExportInput(plant.get_desired_state_input_port(cell.ur5), "ur5.desired_state")
     builder.ExportInput(plant.get_actuation_input_port(cell.ur5), "ur5.actuation")
+    builder.ExportInput(
+        plant.get_applied_generalized_force_input_port(), "applied_generalized_force"
+    )
     builder.ExportOutput(plant.get_state_output_port(), "state")
     builder.ExportOutput(plant.get_state_output_port(cell.ur5), "ur5.state")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
@@ -372,8 +377,12 @@ def frame_pose(cell: Cell, plant_context: Context, name: str, relative_to: str |
 # --- nominal configuration -------------------------------------------------------------------
 
 
-def nominal_configuration(cell: Cell, plant_context: Context | None = None) -> np.ndarray:
+def nominal_configuration(
+    cell: Cell, plant_context: Context | None = None, standoff_m: float = 0.0
+) -> np.ndarray:
     """Arm angles (rad) that put the pipe end face at the bore entry, coaxial with the bore.
+
+    With ``standoff_m`` > 0 the end-face centre is that far out of the bore along +z_H.
 
     Solved with Drake's InverseKinematics on the built plant from ``models.home_q_deg``: the
     end-face centre P at the origin of H and R_HP = diag(1, -1, -1) (z_P = -z_H, x_P = x_H).
@@ -390,7 +399,8 @@ def nominal_configuration(cell: Cell, plant_context: Context | None = None) -> n
         prepare_context(cell, ctx)
     ik = InverseKinematics(plant, ctx)
     P, H = cell.frames["pipe_end"], cell.frames["hole"]
-    ik.AddPositionConstraint(P, np.zeros(3), H, np.zeros(3), np.zeros(3))
+    p_H = np.array([0.0, 0.0, standoff_m])
+    ik.AddPositionConstraint(P, np.zeros(3), H, p_H, p_H)
     R_HP = RotationMatrix(np.diag([1.0, -1.0, -1.0]))
     ik.AddOrientationConstraint(H, R_HP, P, RotationMatrix(), 0.0)
     q0 = plant.GetPositions(ctx).copy()
