@@ -293,9 +293,16 @@ class InsertionPath:
         """(N, 4, 4) poses of P in H at ``times``."""
         return self.poses_at(self.times)
 
-    def sample(self, rate_hz: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``(times (N,), poses (N, 4, 4))`` at ``rate_hz`` (default ``self.rate_hz``)."""
-        t = sample_times(self.duration, rate_hz or self.rate_hz)
+    def sample(
+        self, rate_hz: float | None = None, uniform: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(times (N,), poses (N, 4, 4))`` at ``rate_hz`` (default ``self.rate_hz``).
+
+        With ``uniform`` every step is exactly ``1 / rate_hz`` (as a controller streams
+        them) and the last sample, at or just after ``duration``, holds the end pose;
+        otherwise the last sample is at ``duration`` exactly.
+        """
+        t = sample_times(self.duration, rate_hz or self.rate_hz, uniform)
         return t, self.poses_at(t)
 
     def segment_index(self, t) -> np.ndarray:
@@ -402,12 +409,17 @@ class InsertionPath:
         )
 
 
-def sample_times(duration: float, rate_hz: float) -> np.ndarray:
-    """Uniform times ``k / rate_hz`` covering [0, duration]; the last one is ``duration``."""
+def sample_times(duration: float, rate_hz: float, uniform: bool = False) -> np.ndarray:
+    """Times ``k / rate_hz`` covering [0, duration].
+
+    The last time is ``duration`` itself, or with ``uniform`` the first multiple of
+    ``1 / rate_hz`` at or after it.
+    """
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise PlanningError(f"rate_hz must be a positive number, got {rate_hz!r}")
     n = int(math.ceil(duration * rate_hz - 1e-9))
-    return np.minimum(np.arange(n + 1) / rate_hz, duration)
+    t = np.arange(n + 1) / rate_hz
+    return t if uniform else np.minimum(t, duration)
 
 
 def _as_params(params) -> ActionParams:
@@ -504,11 +516,17 @@ def tcp_poses(X_HP: np.ndarray, X_BH: np.ndarray, X_TP: np.ndarray) -> np.ndarra
 
 
 def tcp_path(
-    path: InsertionPath, scenario: Scenario | None = None, rate_hz: float | None = None
+    path: InsertionPath,
+    scenario: Scenario | None = None,
+    rate_hz: float | None = None,
+    uniform: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(times, X_BT (N, 4, 4))``: the TCP path in the UR5 base for the scenario's cell."""
+    """``(times, X_BT (N, 4, 4))``: the TCP path in the UR5 base for the scenario's cell.
+
+    Sampling as ``InsertionPath.sample(rate_hz, uniform)``.
+    """
     sc = scenario if scenario is not None else load_scenario()
-    t, X_HP = path.sample(rate_hz)
+    t, X_HP = path.sample(rate_hz, uniform)
     return t, tcp_poses(X_HP, sc.X_BH, sc.X_TP)
 
 
@@ -651,6 +669,7 @@ def joint_path(
     q_seed=None,
     kin=None,
     branch: int | None = None,
+    uniform: bool = False,
 ) -> JointPath:
     """UR5 joint path of an insertion path in a cell, on one continuous IK branch.
 
@@ -661,6 +680,8 @@ def joint_path(
         q_seed: optional configuration to start near (chooses the branch).
         kin: the arm (default models/ur5_dh.yaml).
         branch: the branch when no seed is given (default ``DEFAULT_BRANCH``).
+        uniform: equal steps of ``1 / rate_hz``, the last sample holding the end pose
+            (``InsertionPath.sample``); for streaming to a controller.
 
     Returns:
         ``JointPath``; ``times, q = joint_path(path)`` unpacks it.
@@ -669,7 +690,7 @@ def joint_path(
         UnreachableError: a pose is out of reach or a joint limit is broken (one line).
     """
     sc = scenario if scenario is not None else load_scenario()
-    t, X_BT = tcp_path(path, sc, rate_hz)
+    t, X_BT = tcp_path(path, sc, rate_hz, uniform)
     X_BF = flange_poses(X_BT, sc.X_FT)
     q, b, qd_max = follow_branch(t, X_BF, kin=kin, q_seed=q_seed, branch=branch, path=path)
     return JointPath(times=t, q=q, branch=b, X_BT=X_BT, qd_max=qd_max)
