@@ -191,6 +191,22 @@ class Profile:
                 self.duration = 2 * self.t_acc
             self.a = self.v_peak / self.t_acc
 
+    def position(self, t: float) -> float:
+        """Position at scalar time ``t`` (fast path of ``__call__`` for one time)."""
+        T, D = self.duration, self.distance
+        if T == 0.0:
+            return 0.0
+        t = min(max(t, 0.0), T)
+        if self.kind == "quintic":
+            u = t / T
+            return D * u**3 * (10 - 15 * u + 6 * u * u)
+        ta = self.t_acc
+        if t < ta:
+            return 0.5 * self.a * t * t
+        if t <= T - ta:
+            return 0.5 * self.a * ta * ta + self.v_peak * (t - ta)
+        return D - 0.5 * self.a * (T - t) ** 2
+
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times ``t`` (clamped to [0, duration])."""
         t = np.asarray(t, dtype=float)
@@ -378,7 +394,24 @@ class InsertionPath:
 
     def pose_at(self, t: float) -> np.ndarray:
         """4x4 pose of P in H at time ``t`` (seconds; clamped to [0, duration])."""
-        return self.state_at(float(t))[0]
+        t = min(max(float(t), 0.0), self.duration)
+        st = self.segment_times
+        seg = 0 if t < st[1] else (1 if t < st[2] else 2)
+        if seg == 2:
+            c = self.c_aligned.copy()
+            c[2] -= self.profiles[2].position(t - st[2])
+            beta = 0.0
+        elif seg == 1:
+            beta = self.theta_rad - self.profiles[1].position(t - st[1])
+            c = self.rotation_point + self.y_m * np.array([-math.sin(beta), 0.0, -math.cos(beta)])
+        else:
+            c = self.c_start + self.profiles[0].position(t) * self.approach_dir
+            beta = self.theta_rad
+        cb, sb = math.cos(beta), math.sin(beta)
+        # Ry(beta) @ diag(1, -1, -1)
+        return np.array(
+            [[cb, 0.0, -sb, c[0]], [0.0, -1.0, 0.0, c[1]], [-sb, 0.0, -cb, c[2]], [0, 0, 0, 1.0]]
+        )
 
     def velocity_at(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Linear velocity of the origin of P and angular velocity of P, in H."""
@@ -435,9 +468,15 @@ def _as_params(params) -> ActionParams:
         ) from None
 
 
+_DEFAULT_GEOMETRY: PathGeometry | None = None
+
+
 def _as_geometry(geometry) -> PathGeometry:
+    global _DEFAULT_GEOMETRY
     if geometry is None:
-        return PathGeometry.from_scenario(load_scenario())
+        if _DEFAULT_GEOMETRY is None:
+            _DEFAULT_GEOMETRY = PathGeometry.from_scenario(load_scenario())
+        return _DEFAULT_GEOMETRY
     if isinstance(geometry, Scenario):
         return PathGeometry.from_scenario(geometry)
     if isinstance(geometry, PathGeometry):

@@ -133,6 +133,21 @@ def test_aligned_pipe_on_the_axis_ends_inside_the_bore():
     assert np.all(np.hypot(pts[inside, 0], pts[inside, 1]) <= 0.0064)
 
 
+@pytest.mark.parametrize("p", _random_params(40, seed=5), ids=lambda p: f"{p.theta_deg:.1f}")
+def test_ideal_rotation_lifts_the_pipe_off_the_entry_face(p):
+    # With the plane definition of first touch, the lowest pipe point rises during movement 2
+    # whenever R cos(theta') > y sin(theta') (all theta <= 30 deg for y <= 10 mm): the ideal
+    # pipe touches nothing until movement 3 (docs/trajectory.md, "Consequences").
+    p = ActionParams(p.x_mm, p.theta_deg, p.phi_deg, min(p.y_mm, 10.0))
+    path = plan_insertion(p)
+    t1, t2 = path.segment_times[1:3]
+    lows = [_pipe_surface(X, n_len=3)[:, 2].min() for X in path.poses_at(np.linspace(t1, t2, 40))]
+    assert np.all(np.diff(lows) >= -1e-12)
+    th = math.radians(p.theta_deg)
+    h = R_PIPE * math.sin(th) - p.y_mm * 1e-3 * (1 - math.cos(th))
+    assert path.X_aligned[2, 3] == pytest.approx(h, abs=1e-15) and h >= 0
+
+
 # --- timing ------------------------------------------------------------------------------
 @pytest.mark.parametrize("profile", ["trapezoid", "quintic"])
 def test_poses_and_velocities_are_continuous_and_limits_hold(profile):
@@ -187,6 +202,16 @@ def test_default_timing_is_brisk_and_the_trapezoid_reaches_its_speed_limit():
     grid = ParameterGrid.paper()
     durations = [plan_insertion(grid.params(i)).duration for i in range(0, len(grid), 7)]
     assert max(durations) < 2.5
+
+
+@pytest.mark.parametrize("profile", ["trapezoid", "quintic"])
+def test_scalar_pose_at_equals_the_vectorised_poses(profile):
+    for p in _random_params(10, seed=6):
+        path = plan_insertion(p, timing=MotionTiming(profile=profile))
+        t = np.concatenate([np.linspace(-0.1, path.duration + 0.1, 301), path.segment_times])
+        X = path.poses_at(t)
+        for ti, Xi in zip(t, X):
+            np.testing.assert_allclose(path.pose_at(ti), Xi, atol=1e-14)
 
 
 def test_sampling_covers_the_whole_path_at_the_rate():
