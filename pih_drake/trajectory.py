@@ -191,6 +191,22 @@ class Profile:
                 self.duration = 2 * self.t_acc
             self.a = self.v_peak / self.t_acc
 
+    def position(self, t: float) -> float:
+        """Position at scalar time ``t`` (fast path of ``__call__`` for one time)."""
+        T, D = self.duration, self.distance
+        if T == 0.0:
+            return 0.0
+        t = min(max(t, 0.0), T)
+        if self.kind == "quintic":
+            u = t / T
+            return D * u**3 * (10 - 15 * u + 6 * u * u)
+        ta = self.t_acc
+        if t < ta:
+            return 0.5 * self.a * t * t
+        if t <= T - ta:
+            return 0.5 * self.a * ta * ta + self.v_peak * (t - ta)
+        return D - 0.5 * self.a * (T - t) ** 2
+
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times ``t`` (clamped to [0, duration])."""
         t = np.asarray(t, dtype=float)
@@ -293,9 +309,16 @@ class InsertionPath:
         """(N, 4, 4) poses of P in H at ``times``."""
         return self.poses_at(self.times)
 
-    def sample(self, rate_hz: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``(times (N,), poses (N, 4, 4))`` at ``rate_hz`` (default ``self.rate_hz``)."""
-        t = sample_times(self.duration, rate_hz or self.rate_hz)
+    def sample(
+        self, rate_hz: float | None = None, uniform: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(times (N,), poses (N, 4, 4))`` at ``rate_hz`` (default ``self.rate_hz``).
+
+        With ``uniform`` every step is exactly ``1 / rate_hz`` (as a controller streams
+        them) and the last sample, at or just after ``duration``, holds the end pose;
+        otherwise the last sample is at ``duration`` exactly.
+        """
+        t = sample_times(self.duration, rate_hz or self.rate_hz, uniform)
         return t, self.poses_at(t)
 
     def segment_index(self, t) -> np.ndarray:
@@ -371,7 +394,24 @@ class InsertionPath:
 
     def pose_at(self, t: float) -> np.ndarray:
         """4x4 pose of P in H at time ``t`` (seconds; clamped to [0, duration])."""
-        return self.state_at(float(t))[0]
+        t = min(max(float(t), 0.0), self.duration)
+        st = self.segment_times
+        seg = 0 if t < st[1] else (1 if t < st[2] else 2)
+        if seg == 2:
+            c = self.c_aligned.copy()
+            c[2] -= self.profiles[2].position(t - st[2])
+            beta = 0.0
+        elif seg == 1:
+            beta = self.theta_rad - self.profiles[1].position(t - st[1])
+            c = self.rotation_point + self.y_m * np.array([-math.sin(beta), 0.0, -math.cos(beta)])
+        else:
+            c = self.c_start + self.profiles[0].position(t) * self.approach_dir
+            beta = self.theta_rad
+        cb, sb = math.cos(beta), math.sin(beta)
+        # Ry(beta) @ diag(1, -1, -1)
+        return np.array(
+            [[cb, 0.0, -sb, c[0]], [0.0, -1.0, 0.0, c[1]], [-sb, 0.0, -cb, c[2]], [0, 0, 0, 1.0]]
+        )
 
     def velocity_at(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Linear velocity of the origin of P and angular velocity of P, in H."""
@@ -402,12 +442,17 @@ class InsertionPath:
         )
 
 
-def sample_times(duration: float, rate_hz: float) -> np.ndarray:
-    """Uniform times ``k / rate_hz`` covering [0, duration]; the last one is ``duration``."""
+def sample_times(duration: float, rate_hz: float, uniform: bool = False) -> np.ndarray:
+    """Times ``k / rate_hz`` covering [0, duration].
+
+    The last time is ``duration`` itself, or with ``uniform`` the first multiple of
+    ``1 / rate_hz`` at or after it.
+    """
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise PlanningError(f"rate_hz must be a positive number, got {rate_hz!r}")
     n = int(math.ceil(duration * rate_hz - 1e-9))
-    return np.minimum(np.arange(n + 1) / rate_hz, duration)
+    t = np.arange(n + 1) / rate_hz
+    return t if uniform else np.minimum(t, duration)
 
 
 def _as_params(params) -> ActionParams:
@@ -423,9 +468,15 @@ def _as_params(params) -> ActionParams:
         ) from None
 
 
+_DEFAULT_GEOMETRY: PathGeometry | None = None
+
+
 def _as_geometry(geometry) -> PathGeometry:
+    global _DEFAULT_GEOMETRY
     if geometry is None:
-        return PathGeometry.from_scenario(load_scenario())
+        if _DEFAULT_GEOMETRY is None:
+            _DEFAULT_GEOMETRY = PathGeometry.from_scenario(load_scenario())
+        return _DEFAULT_GEOMETRY
     if isinstance(geometry, Scenario):
         return PathGeometry.from_scenario(geometry)
     if isinstance(geometry, PathGeometry):
@@ -504,11 +555,17 @@ def tcp_poses(X_HP: np.ndarray, X_BH: np.ndarray, X_TP: np.ndarray) -> np.ndarra
 
 
 def tcp_path(
-    path: InsertionPath, scenario: Scenario | None = None, rate_hz: float | None = None
+    path: InsertionPath,
+    scenario: Scenario | None = None,
+    rate_hz: float | None = None,
+    uniform: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(times, X_BT (N, 4, 4))``: the TCP path in the UR5 base for the scenario's cell."""
+    """``(times, X_BT (N, 4, 4))``: the TCP path in the UR5 base for the scenario's cell.
+
+    Sampling as ``InsertionPath.sample(rate_hz, uniform)``.
+    """
     sc = scenario if scenario is not None else load_scenario()
-    t, X_HP = path.sample(rate_hz)
+    t, X_HP = path.sample(rate_hz, uniform)
     return t, tcp_poses(X_HP, sc.X_BH, sc.X_TP)
 
 
@@ -651,6 +708,7 @@ def joint_path(
     q_seed=None,
     kin=None,
     branch: int | None = None,
+    uniform: bool = False,
 ) -> JointPath:
     """UR5 joint path of an insertion path in a cell, on one continuous IK branch.
 
@@ -661,6 +719,8 @@ def joint_path(
         q_seed: optional configuration to start near (chooses the branch).
         kin: the arm (default models/ur5_dh.yaml).
         branch: the branch when no seed is given (default ``DEFAULT_BRANCH``).
+        uniform: equal steps of ``1 / rate_hz``, the last sample holding the end pose
+            (``InsertionPath.sample``); for streaming to a controller.
 
     Returns:
         ``JointPath``; ``times, q = joint_path(path)`` unpacks it.
@@ -669,7 +729,7 @@ def joint_path(
         UnreachableError: a pose is out of reach or a joint limit is broken (one line).
     """
     sc = scenario if scenario is not None else load_scenario()
-    t, X_BT = tcp_path(path, sc, rate_hz)
+    t, X_BT = tcp_path(path, sc, rate_hz, uniform)
     X_BF = flange_poses(X_BT, sc.X_FT)
     q, b, qd_max = follow_branch(t, X_BF, kin=kin, q_seed=q_seed, branch=branch, path=path)
     return JointPath(times=t, q=q, branch=b, X_BT=X_BT, qd_max=qd_max)
