@@ -72,18 +72,14 @@ def build(a):
     plant.set_discrete_contact_approximation(getattr(d.DiscreteContactApproximation, a.approx))
     rob = plant.AddModelInstance("rig")
     fit = plant.AddModelInstance("fit")
-    I = d.SpatialInertia.SolidBoxWithMass(0.5, 0.05, 0.05, 0.05)
-    bx = plant.AddRigidBody("bx", rob, I)
-    by = plant.AddRigidBody("by", rob, I)
-    bz = plant.AddRigidBody("bz", rob, I)
+    M_link = d.SpatialInertia.SolidBoxWithMass(0.5, 0.05, 0.05, 0.05)
+    bx = plant.AddRigidBody("bx", rob, M_link)
+    by = plant.AddRigidBody("by", rob, M_link)
+    bz = plant.AddRigidBody("bz", rob, M_link)
     pipe = plant.AddRigidBody(
         "pipe",
         rob,
-        d.SpatialInertia.SolidCylinderWithMass(0.1, a.pipe_r, a.pipe_len, [0, 0, 1]).Shift(
-            [0, 0, a.pipe_len / 2]
-        )
-        if False
-        else d.SpatialInertia.SolidCylinderWithMass(0.1, a.pipe_r, a.pipe_len, [0, 0, 1]),
+        d.SpatialInertia.SolidCylinderWithMass(0.1, a.pipe_r, a.pipe_len, [0, 0, 1]),
     )
     W = plant.world_frame()
     jx = plant.AddJoint(d.PrismaticJoint("jx", W, bx.body_frame(), [1, 0, 0]))

@@ -1,0 +1,496 @@
+"""Episode simulation: one perturbed insertion in Drake, judged success or failure, fast.
+
+``EpisodeRunner`` builds the cell diagram once (``pih_drake.cell.add_cell``) plus a trajectory
+source feeding the UR5's joint PD controllers, and runs any number of episodes by resetting
+one context:
+
+    runner = EpisodeRunner()                      # default cell
+    result = runner.run(ActionParams(1.2, 12.0), seed=7)
+    result.success, result.reason                 # True, "inserted"
+
+An episode is fixed by (parameters, seed): the seed draws the grasp perturbation
+(``pih_drake.perturbation``), which is set on the cell's locked grasp-offset joints without
+rebuilding anything; the simulation itself is deterministic.
+
+Control: the planned joint path (``trajectory.joint_path``: closed-form UR5 IK on one branch)
+is a C1 cubic spline in a ``TrajectorySource`` whose [q, qdot] output drives the plant's
+desired-state port, i.e. the PD-controlled joint actuators of the URDF. Drake integrates
+those PD terms implicitly inside the SAP-family contact solve, so stiff gains are stable at
+the 2 ms step and cost nothing extra; an InverseDynamicsController would be explicit (stiff
+gains need a smaller step), needs a second plant and evaluates inverse dynamics in every step.
+Gravity on the arm is compensated ideally (the cell disables it on the arm, gripper and pipe).
+
+Outcome (``SimSettings``, numbers in models/default_sim.yaml, reasons in ``REASONS``):
+
+* ``inserted``: the end-face centre is inside the bore, at least ``success_depth_m`` past the
+  entry face of the (moving) fitting, in movement 3 or after the path.
+* ``jammed``: the TCP lags its command by more than ``jam_lag_m`` for ``jam_timeout_s``
+  (the pipe is stopped by the fitting while the robot pushes on).
+* ``excessive_force``: the contact force on the pipe, averaged over ``force_window_s``,
+  exceeds ``force_limit_N`` (a protective stop) while the end face is inside the bore; the
+  same stop with the pipe still in front of the bore counts as ``jammed``.
+* ``missed``: the path ended (plus ``settle_s``) and the pipe is not inserted.
+* ``unreachable``: planning or IK failed; nothing was simulated.
+* ``sim_error``: the solver raised, the state became non-finite or the episode overran
+  ``max_wall_s``; the runner stays usable.
+
+The episode stops as soon as one of the first three is certain.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pih_drake.config import ConfigError, from_dict, load_yaml
+from pih_drake.params import ActionParams
+from pih_drake.perturbation import GraspPerturbation, sample_perturbation
+from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
+
+DEFAULT_SIM = MODELS_DIR / "default_sim.yaml"
+
+#: Every value ``EpisodeResult.reason`` can take.
+REASONS = ("inserted", "jammed", "missed", "excessive_force", "sim_error", "unreachable")
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """The simulator's own numbers (models/default_sim.yaml; docs/simulation.md)."""
+
+    success_depth_m: float = 0.010
+    stop_at_success: bool = True
+    jam_lag_m: float = 0.0005
+    jam_timeout_s: float = 0.06
+    force_limit_N: float = 150.0
+    force_window_s: float = 0.01
+    settle_s: float = 0.1
+    max_wall_s: float = 60.0
+    time_step_s: float | None = None
+    motion: str | None = None
+    record_fps: float = 30.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "success_depth_m": (1e-4, 0.5),
+            "jam_lag_m": (1e-6, 0.1),
+            "jam_timeout_s": (0.0, 10.0),
+            "force_limit_N": (1e-3, 1e6),
+            "force_window_s": (0.0, 1.0),
+            "settle_s": (0.0, 10.0),
+            "max_wall_s": (1e-3, 1e5),
+            "record_fps": (1.0, 1000.0),
+        }
+        for name, (lo, hi) in checks.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
+        if self.time_step_s is not None and not 0 < self.time_step_s <= 0.01:
+            raise ConfigError(f"time_step_s must be in (0, 0.01] or null, got {self.time_step_s!r}")
+
+
+def load_sim_settings(path: str | Path | None = None) -> SimSettings:
+    """Load simulator settings from YAML (default models/default_sim.yaml), strictly."""
+    p = Path(path) if path is not None else DEFAULT_SIM
+    try:
+        return from_dict(SimSettings, load_yaml(p))
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Outcome and diagnostics of one episode.
+
+    Attributes:
+        params: the action parameters.
+        seed: the episode seed (it fixed the perturbation).
+        success: the pipe was inserted (``reason == "inserted"``).
+        reason: one of ``REASONS``.
+        depth_m: final depth of the end-face centre past the fitting's entry face (negative:
+            in front of it), in the moving hole frame.
+        lateral_m: final distance of the end-face centre from the bore axis.
+        peak_force_N: largest window-averaged contact force on the pipe.
+        peak_travel_m: largest upward travel of the fitting on its slide.
+        max_penetration_m: largest penetration estimated from the peak hydroelastic pressure
+            (``p_max / E * pipe radius``; the pipe's pressure field is E at its axis).
+        sim_time_s: simulated time at the end of the episode.
+        wall_time_s: wall-clock time of the episode (planning included).
+        perturbation: the grasp offsets of this seed.
+        message: detail for ``sim_error`` / ``unreachable`` (empty otherwise).
+    """
+
+    params: ActionParams
+    seed: int
+    success: bool
+    reason: str
+    depth_m: float = float("nan")
+    lateral_m: float = float("nan")
+    peak_force_N: float = 0.0
+    peak_travel_m: float = 0.0
+    max_penetration_m: float = 0.0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    perturbation: GraspPerturbation = field(default_factory=GraspPerturbation)
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        """Plain dict (parameters and perturbation flattened) for tables and JSON."""
+        d = dataclasses.asdict(self)
+        d.update(d.pop("params"))
+        p = d.pop("perturbation")
+        d["perturbation_dx_mm"], d["perturbation_dy_mm"] = p["dx_mm"], p["dy_mm"]
+        return d
+
+    def outcome_key(self) -> tuple:
+        """Everything except the wall time (equal for identical episodes)."""
+        d = self.to_dict()
+        d.pop("wall_time_s")
+        return tuple(d.items())
+
+
+class _Rig:
+    """One built diagram (cell + trajectory source), its simulator and per-episode state."""
+
+    def __init__(self, scenario: Scenario, settings: SimSettings, meshcat=None):
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+        from pydrake.systems.primitives import TrajectorySource
+        from pydrake.trajectories import PiecewisePolynomial
+
+        from pih_drake import cell as C
+
+        builder = DiagramBuilder()
+        self.cell = C.add_cell(builder, scenario, None)
+        plant = self.plant = self.cell.plant
+        dummy = PiecewisePolynomial.ZeroOrderHold([0.0, 1.0], np.zeros((6, 2)))
+        self.source = builder.AddSystem(TrajectorySource(dummy, output_derivative_order=1))
+        self.source.set_name("joint_path")
+        builder.Connect(
+            self.source.get_output_port(), plant.get_desired_state_input_port(self.cell.ur5)
+        )
+        self.meshcat = meshcat
+        if meshcat is not None:
+            from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+            from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+            period = 1.0 / settings.record_fps
+            vp = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=period)
+            MeshcatVisualizer.AddToBuilder(builder, self.cell.scene_graph, meshcat, vp)
+            cp = ContactVisualizerParams()
+            cp.publish_period = period
+            cp.newtons_per_meter = 1000.0  # a 100 N force is a 10 cm arrow
+            ContactVisualizer.AddToBuilder(builder, plant, meshcat, cp)
+        self.diagram = builder.Build()
+        self.cell.diagram = self.diagram
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        C.prepare_context(self.cell, self.plant_context)
+        self.default_context = self.context.Clone()
+        self.frames = self.cell.frames
+        self.pipe_E = scenario.contact.pipe.hydroelastic_modulus_Pa
+        self.contact_port = plant.get_contact_results_output_port()
+
+
+class EpisodeRunner:
+    """Build the cell once, then run perturbed insertion episodes by resetting the context.
+
+    Args:
+        scenario: the cell (default ``load_scenario()``).
+        settings: simulator settings (default ``load_sim_settings()``).
+
+    The first ``run(..., record=path)`` builds a second diagram with a Meshcat visualiser
+    (localhost); episodes without ``record`` never pay for visualisation.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, settings: SimSettings | None = None):
+        from pih_drake import trajectory as T
+
+        t0 = time.perf_counter()
+        self.settings = settings if settings is not None else load_sim_settings()
+        sc = scenario if scenario is not None else load_scenario()
+        if self.settings.time_step_s is not None:
+            sc = dataclasses.replace(
+                sc, sim=dataclasses.replace(sc.sim, time_step_s=self.settings.time_step_s)
+            )
+        self.scenario = sc
+        motion = self.settings.motion
+        self.timing = T.load_motion(MODELS_DIR / motion) if motion else T.default_timing()
+        self._rig = _Rig(sc, self.settings)
+        self._rec_rig: _Rig | None = None
+        self.time_step_s = sc.sim.time_step_s
+        self.build_time_s = time.perf_counter() - t0
+        self._X_WH = sc.poses.X_WH.matrix()
+
+    # -- public ---------------------------------------------------------------------------
+    def run(
+        self,
+        params: ActionParams,
+        seed: int,
+        record: str | Path | None = None,
+        perturbation: GraspPerturbation | None = None,
+    ) -> EpisodeResult:
+        """Run one episode: plan, perturb the grasp by ``seed``, simulate, judge.
+
+        Args:
+            params: action parameters.
+            seed: non-negative integer; fixes the grasp perturbation.
+            record: optional path of a self-contained Meshcat HTML replay to write (a
+                directory gets ``episode_<x>_<theta>_<phi>_<y>_s<seed>.html``).
+            perturbation: use these grasp offsets instead of the seed's draw (for
+                controlled experiments, e.g. the unperturbed grasp ``GraspPerturbation()``).
+        """
+        from pih_drake import trajectory as T
+        from pih_drake.kinematics import KinematicsError
+
+        t0 = time.perf_counter()
+        params = params if isinstance(params, ActionParams) else ActionParams(*params)
+        pert = perturbation if perturbation is not None else sample_perturbation(seed)
+        try:
+            path = T.plan_insertion(params, self.scenario, self.timing)
+            jp = T.joint_path(path, self.scenario)
+        except (T.PlanningError, KinematicsError) as e:
+            return EpisodeResult(
+                params,
+                int(seed),
+                False,
+                "unreachable",
+                perturbation=pert,
+                wall_time_s=time.perf_counter() - t0,
+                message=str(e),
+            )
+        return self._simulate(params, int(seed), pert, path, jp.times, jp.q, record, t0)
+
+    def run_batch(self, jobs: Iterable[tuple[ActionParams, int]]) -> list[EpisodeResult]:
+        """Run ``(params, seed)`` pairs in order on this runner."""
+        return [self.run(p, s) for p, s in jobs]
+
+    def run_joint_path(
+        self,
+        params: ActionParams,
+        seed: int,
+        times: Sequence[float],
+        q: np.ndarray,
+        record: str | Path | None = None,
+    ) -> EpisodeResult:
+        """Run an episode on a given joint path (times (N,), q (N, 6)) instead of the plan.
+
+        The outcome is still judged against the plan of ``params`` (command lag, phases).
+        For tests and tools that feed their own arm motion.
+        """
+        from pih_drake import trajectory as T
+
+        t0 = time.perf_counter()
+        path = T.plan_insertion(params, self.scenario, self.timing)
+        return self._simulate(
+            params,
+            int(seed),
+            sample_perturbation(seed),
+            path,
+            np.asarray(times, float),
+            np.asarray(q, float),
+            record,
+            t0,
+        )
+
+    # -- internals ------------------------------------------------------------------------
+    def _recording_rig(self) -> _Rig:
+        if self._rec_rig is None:
+            from pih_drake.cell import make_meshcat
+
+            self._rec_rig = _Rig(self.scenario, self.settings, make_meshcat())
+        return self._rec_rig
+
+    def _simulate(self, params, seed, pert, path, times, q, record, t0) -> EpisodeResult:
+        from pydrake.trajectories import PiecewisePolynomial
+
+        rig = self._recording_rig() if record is not None else self._rig
+        st = self.settings
+        base = dict(params=params, seed=seed, perturbation=pert)
+        T_end = float(times[-1])
+        # Hold the final configuration for the settle time (zero-velocity end knots).
+        tt = np.r_[times, T_end + st.settle_s + 1.0]
+        qq = np.vstack([q, q[-1]]).T
+        try:
+            pp = PiecewisePolynomial.CubicShapePreserving(tt, qq, True)
+        except Exception as e:  # noqa: BLE001 - bad path data: not simulable
+            return EpisodeResult(
+                **base,
+                success=False,
+                reason="sim_error",
+                wall_time_s=time.perf_counter() - t0,
+                message=_one_line(e),
+            )
+        rig.source.UpdateTrajectory(pp)
+
+        # Reset to the pristine context, then this episode's start state.
+        from pih_drake import cell as C
+
+        ctx, pc = rig.context, rig.plant_context
+        ctx.SetTimeStateAndParametersFrom(rig.default_context)
+        C.set_arm_positions(rig.cell, pc, q[0])
+        dx, dy = pert.as_m()
+        C.set_grasp_offset(rig.cell, pc, dx, dy)
+
+        # Commanded position of the nominal pipe end in world, at the path's sample times.
+        t_cmd, X_HP = path.sample()
+        p_cmd = (self._X_WH[:3, :3] @ X_HP[:, :3, 3].T).T + self._X_WH[:3, 3]
+        mon = _Monitor(rig, st, self.scenario, t_cmd, p_cmd, path.segment_times[2], T_end, t0)
+        sim = rig.simulator
+        sim.set_monitor(mon)
+        if record is not None:
+            rig.meshcat.DeleteRecording()
+            rig.meshcat.StartRecording(st.record_fps, False)
+        try:
+            sim.Initialize()
+            sim.AdvanceTo(T_end + st.settle_s)
+        except Exception as e:  # noqa: BLE001 - solver failures surface as RuntimeError
+            mon.reason, mon.message = "sim_error", _one_line(e)
+        finally:
+            sim.clear_monitor()
+        if record is not None:
+            rig.meshcat.StopRecording()
+            rig.meshcat.PublishRecording()
+            _write_html(rig.meshcat.StaticHtml(), record, params, seed)
+        reason = mon.reason or mon.final_reason()
+        depth, lateral = mon.depth, mon.lateral
+        if not (math.isfinite(depth) and math.isfinite(lateral)) and reason != "sim_error":
+            reason, mon.message = "sim_error", "non-finite state"
+        return EpisodeResult(
+            **base,
+            success=reason == "inserted",
+            reason=reason,
+            depth_m=depth,
+            lateral_m=lateral,
+            peak_force_N=mon.peak_force,
+            peak_travel_m=mon.peak_travel,
+            max_penetration_m=mon.max_pen,
+            sim_time_s=float(ctx.get_time()),
+            wall_time_s=time.perf_counter() - t0,
+            message=mon.message,
+        )
+
+
+class _Monitor:
+    """Per-step outcome watcher: returns ReachedTermination once the outcome is certain."""
+
+    #: The penetration estimate loops over contact-surface vertices in Python: every n steps.
+    PEN_EVERY = 5
+
+    def __init__(self, rig: _Rig, st: SimSettings, sc: Scenario, t_cmd, p_cmd, t_insert, T_end, t0):
+        from pydrake.systems.framework import EventStatus
+
+        self._done = lambda: EventStatus.ReachedTermination(rig.diagram, self.reason)
+        self._ok = EventStatus.Succeeded
+        self.rig, self.st = rig, st
+        self.t_cmd, self.p_cmd = t_cmd, p_cmd
+        self.t_insert, self.T_end, self.t0 = float(t_insert), float(T_end), t0
+        self.bore_r = sc.fitting.bore_radius_m
+        self.pipe_r = sc.pipe.radius_m
+        self.P, self.H = rig.frames["pipe_end"], rig.frames["hole"]
+        self.G = rig.frames["grasp_nominal"]
+        self.slide = rig.cell.slide
+        n = max(1, int(round(st.force_window_s / sc.sim.time_step_s)))
+        self.window = np.zeros(n)
+        self.k = 0
+        self.reason = ""
+        self.message = ""
+        self.depth = float("nan")
+        self.lateral = float("nan")
+        self.peak_force = 0.0
+        self.peak_travel = 0.0
+        self.max_pen = 0.0
+        self.lag_since: float | None = None
+        self.last_t = -1.0
+
+    def __call__(self, context):
+        t = context.get_time()
+        if t <= self.last_t:  # repeated call at the same time (publish events)
+            return self._ok()
+        self.last_t = t
+        rig, st, pc = self.rig, self.st, self.rig.plant_context
+        p = self.P.CalcPose(pc, self.H).translation()
+        self.depth, self.lateral = float(-p[2]), float(math.hypot(p[0], p[1]))
+        if not np.all(np.isfinite(p)):
+            self.reason, self.message = "sim_error", f"non-finite state at t={t:.3f} s"
+            return self._done()
+        self.peak_travel = max(self.peak_travel, self.slide.get_translation(pc))
+        # contact force on the pipe (only the fitting touches anything)
+        cr = rig.contact_port.Eval(pc)
+        f = 0.0
+        for i in range(cr.num_hydroelastic_contacts()):
+            info = cr.hydroelastic_contact_info(i)
+            f += float(np.linalg.norm(info.F_Ac_W().translational()))
+            if rig.pipe_E and self.k % self.PEN_EVERY == 0:
+                cs = info.contact_surface()
+                e = cs.tri_e_MN() if cs.is_triangle() else cs.poly_e_MN()
+                pmax = max(e.EvaluateAtVertex(v) for v in range(cs.num_vertices()))
+                self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.pipe_r)
+        for i in range(cr.num_point_pair_contacts()):
+            f += float(np.linalg.norm(cr.point_pair_contact_info(i).contact_force()))
+        self.window[self.k % len(self.window)] = f
+        self.k += 1
+        f_avg = float(self.window.mean()) if self.k >= len(self.window) else 0.0
+        self.peak_force = max(self.peak_force, f_avg)
+        if f_avg > st.force_limit_N:
+            # A protective stop. Stuck in front of the bore (the pipe's end face not inside
+            # it) is a jam; wedged inside the bore, the force itself is the failure.
+            self.reason = "excessive_force" if self.depth > st.jam_lag_m else "jammed"
+            return self._done()
+        if (
+            self.depth >= st.success_depth_m
+            and self.lateral < self.bore_r
+            and t >= self.t_insert
+            and (st.stop_at_success or t >= self.T_end)
+        ):
+            self.reason = "inserted"
+            return self._done()
+        # jam: the TCP (nominal pipe end, fixed in the TCP) lags its command
+        tc = min(t, self.T_end)
+        cmd = np.array([np.interp(tc, self.t_cmd, self.p_cmd[:, j]) for j in range(3)])
+        lag = float(np.linalg.norm(self.G.CalcPoseInWorld(pc).translation() - cmd))
+        if lag > st.jam_lag_m:
+            if self.lag_since is None:
+                self.lag_since = t
+            elif t - self.lag_since >= st.jam_timeout_s:
+                self.reason = "jammed"
+                return self._done()
+        else:
+            self.lag_since = None
+        if time.perf_counter() - self.t0 > st.max_wall_s:
+            self.reason = "sim_error"
+            self.message = f"episode exceeded max_wall_s={st.max_wall_s:g} s at t={t:.3f} s"
+            return self._done()
+        return self._ok()
+
+    def final_reason(self) -> str:
+        """Outcome when the path ran out without a certain outcome."""
+        st = self.st
+        if self.depth >= st.success_depth_m and self.lateral < self.bore_r:
+            return "inserted"
+        return "missed"
+
+
+def _one_line(e: BaseException) -> str:
+    s = str(e).strip()
+    return f"{type(e).__name__}: {s.splitlines()[0] if s else ''}"
+
+
+def _write_html(html: str, record: str | Path, params: ActionParams, seed: int) -> Path:
+    p = Path(record)
+    if p.is_dir():
+        name = (
+            f"episode_{params.x_mm:g}_{params.theta_deg:g}_{params.phi_deg:g}_{params.y_mm:g}"
+            f"_s{seed}.html"
+        )
+        p = p / re.sub(r"[^\w.\-]", "_", name)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(html)
+    return p
