@@ -118,7 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--params", nargs="+", type=float, metavar="V", help="X_MM THETA_DEG PHI_DEG [Y_MM]"
     )
     p.add_argument("--scenario", metavar="FILE", help="cell scenario YAML")
-    p.add_argument("--out", metavar="DIR", help="output folder")
+    p.add_argument(
+        "--rate",
+        type=float,
+        default=125.0,
+        choices=(125.0, 500.0),
+        help="servoj rate, Hz: 125 (CB3) or 500 (e-Series)",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/export)")
 
     p = sub.add_parser("report", help="(re)build a run's report from its files")
     p.add_argument("run_dir", metavar="RUN_DIR")
@@ -362,7 +369,7 @@ def cmd_export(args, argv) -> int:
     if (params is None) == (args.run_dir is None):
         raise UsageError("export needs either RUN_DIR or --params")
     files = exporting.export(
-        params=params, run_dir=args.run_dir, out=args.out, scenario=args.scenario
+        params=params, run_dir=args.run_dir, out=args.out, scenario=args.scenario, rate_hz=args.rate
     )
     for f in files:
         print(f, file=sys.stderr)

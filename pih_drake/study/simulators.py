@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from pih_drake.params import ActionParams
+from pih_drake.params import PARAM_NAMES, ActionParams
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,9 @@ def _plain(value: Any) -> Any:
 
 def result_to_dict(result: Any) -> dict:
     """An EpisodeResult-like object (dataclass, mapping or attributes) as plain data."""
-    if isinstance(result, dict):
+    if hasattr(result, "to_dict") and callable(result.to_dict):
+        raw = result.to_dict()
+    elif isinstance(result, dict):
         raw = dict(result)
     elif dataclasses.is_dataclass(result):
         raw = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
@@ -88,7 +90,7 @@ def result_to_dict(result: Any) -> dict:
         raw = {k: v for k, v in vars(result).items() if not k.startswith("_")}
     out = {}
     for k, v in raw.items():
-        if k in ("params", "wall_s", "worker"):
+        if k in ("params", "wall_s", "worker", "seed", *PARAM_NAMES):
             continue  # the study records these itself
         p = _plain(v)
         if p is not None or v is None:
@@ -134,20 +136,28 @@ class SurrogateSimulator:
 
 
 class DrakeSimulator:
-    """``pih_drake.sim.EpisodeRunner``, built once."""
+    """``pih_drake.sim.EpisodeRunner``, built once per process.
+
+    The grasp perturbation is drawn here from the episode seed with the study's sigma and
+    truncation (``pih_drake.perturbation.sample_perturbation``, the runner's own draw for
+    the paper's values), so a study can change the perturbation without a new scenario.
+    """
 
     def __init__(self, spec: SimSpec):
         from pih_drake.scenario import load_scenario
         from pih_drake.sim import EpisodeRunner  # lazily: only worker processes load pydrake
 
         self.spec = spec
-        scenario = load_scenario(spec.scenario)
-        self.runner = EpisodeRunner(scenario)
+        self.runner = EpisodeRunner(load_scenario(spec.scenario))
 
     def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
-        if record is not None:
-            return result_to_dict(self.runner.run(params, seed=seed, record=record))
-        return result_to_dict(self.runner.run(params, seed=seed))
+        from pih_drake.perturbation import GraspPerturbation, sample_perturbation
+
+        if self.spec.sigma_mm > 0:
+            pert = sample_perturbation(seed, self.spec.sigma_mm, self.spec.max_mm)
+        else:
+            pert = GraspPerturbation()
+        return result_to_dict(self.runner.run(params, seed=seed, record=record, perturbation=pert))
 
 
 def build_simulator(spec: SimSpec):
