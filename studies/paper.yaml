@@ -18,6 +18,7 @@ learner:
   bandwidth: [0.20, 0.93, 8.18]  # kernel SDs in mm, deg, deg (paper equation 11)
   z: 1.96                        # 95 % intervals
   batch_size: null               # points per learner round; null = 2 x workers (frozen at start)
+  lookahead: 1                   # 1: next round queued while one runs (busy workers); 0: strict
   rolling_window: 150            # the paper's Figure 4 success rate window
   checkpoint_every: 10           # batches between learner checkpoints
 

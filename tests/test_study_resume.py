@@ -136,6 +136,40 @@ def test_sigkilled_learn_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert len(sessions) == 3 and sessions[-1]["status"] == "done"
 
 
+@pytest.mark.parametrize("lookahead", [0, 1])
+def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path, lookahead):
+    from pih_drake.study.executors import InlineExecutor
+    from pih_drake.study.runner import run_learn
+    from pih_drake.study.simulators import SimSpec
+
+    study = _study(tmp_path, iterations=90)
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    over = ["--executor", "inline", "--no-progress", "--batch-size", "3"]
+    data = yaml.safe_load(study.read_text())
+    data["learner"]["lookahead"] = lookahead
+    study.write_text(yaml.safe_dump(data))
+    assert main(["learn", "--config", str(study), "--out", str(ref), *over]) == 0
+    assert (
+        main(["learn", "--config", str(study), "--out", str(run), "--iterations", "1", *over]) == 0
+    )
+    (run / "learn.jsonl").unlink()  # start over in the same folder, stopping mid-way instead
+    (run / "learn.ckpt").unlink()
+    opened, cfg = RunDir.open(run)
+    cfg = __import__("dataclasses").replace(cfg, iterations=90)
+    for stop in (4, 5, 100):  # stop after 4 batches, then 5 more (no checkpoint at 4), then finish
+        run_learn(
+            opened,
+            cfg,
+            InlineExecutor(SimSpec("surrogate")),
+            progress=False,
+            stop_after_batches=stop,
+        )
+    assert _key_rows(run) == _key_rows(ref)
+    m_ref, _ = _final_estimate(ref)
+    learner, _ = load_learn_state(opened, cfg, cfg.grid.build())
+    np.testing.assert_array_equal(learner.estimate()[0], m_ref)
+
+
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):
     study = _study(tmp_path, iterations=40)
     run = tmp_path / "run"

@@ -76,6 +76,9 @@ class LearnerConfig:
             resolved config, so a resumed run asks exactly the same batches (whatever
             ``--workers`` it is resumed with). For a Dask cluster set ``execution.workers``
             to the cluster's total worker threads, or set the batch size.
+        lookahead: 1 = keep the next batch queued while the current one runs (workers never
+            idle between rounds; the learner chooses without the outcomes of the batch in
+            flight), 0 = strictly ask, simulate, tell (the paper's loop for batch size 1).
         rolling_window: iterations of the rolling success rate (paper: 150).
         checkpoint_every: write the learner checkpoint every this many batches.
     """
@@ -84,6 +87,7 @@ class LearnerConfig:
     bandwidth: tuple[float, ...] = (0.20, 0.93, 8.18)
     z: float = 1.96
     batch_size: int | None = None
+    lookahead: int = 1
     rolling_window: int = 150
     checkpoint_every: int = 10
 
@@ -96,6 +100,9 @@ class LearnerConfig:
         _require(
             self.batch_size is None or 1 <= self.batch_size <= 10000,
             f"learner.batch_size must be in [1, 10000] or null, got {self.batch_size}",
+        )
+        _require(
+            self.lookahead in (0, 1), f"learner.lookahead must be 0 or 1, got {self.lookahead}"
         )
         _require(
             self.rolling_window >= 1,

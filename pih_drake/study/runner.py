@@ -136,10 +136,12 @@ class _Batch:
 class LearnLoop:
     """The learning loop of a run, able to continue from its checkpoint and log.
 
-    The learner calls happen in one fixed order, live or replayed: ``ask`` batch 0,
-    ``ask`` batch 1, then for every b: ``tell`` batch b, ``ask`` batch b + 2. Keeping one
-    batch queued ahead lets the workers start on it while the previous batch finishes;
-    the learner just does not know the queued batch's outcomes when it chooses the next.
+    The learner calls happen in one fixed order, live or replayed. With
+    ``learner.lookahead: 1`` (default): ``ask`` batch 0, ``ask`` batch 1, then for every b:
+    ``tell`` batch b, ``ask`` batch b + 2. Keeping one batch queued ahead lets the workers
+    start on it while the previous batch finishes; the learner just does not know the
+    queued batch's outcomes when it chooses the next. With ``lookahead: 0``: ``ask`` b,
+    ``tell`` b, ``ask`` b + 1 ... (the paper's sequential loop for ``batch_size: 1``).
     Logged batches are fed back from ``learn.jsonl`` (and must match what the learner
     asks), the rest is simulated.
 
@@ -227,8 +229,9 @@ class LearnLoop:
 
     def run_loop(self, progress: Progress | None = None, stop_after_batches: int | None = None):
         """Go on until ``cfg.iterations`` (or the log's end when replaying only)."""
+        ahead = self.cfg.learner.lookahead
         cur = self.pending or self._launch(self.told, self.done)
-        nxt = self._launch(cur.no + 1, cur.start + len(cur.idx)) if cur else None
+        nxt = self._launch(cur.no + 1, cur.start + len(cur.idx)) if cur and ahead else None
         new = 0
         while cur is not None:
             if cur.rows is None:
@@ -265,7 +268,9 @@ class LearnLoop:
                 self._checkpoint(cur)
             if stop_after_batches is not None and new >= stop_after_batches:
                 break
-            if cur is not None:
+            if not ahead:
+                cur = self._launch(self.told, self.done)
+            elif cur is not None:
                 nxt = self._launch(cur.no + 1, cur.start + len(cur.idx))
         if progress is not None:
             progress.set_candidates(learners.candidate_count(self.learner))
