@@ -1,0 +1,156 @@
+"""The other commands on the surrogate: naive, resample, bandwidth, export, report."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pih_drake.study.__main__ import main
+from pih_drake.study.config import load_study
+from pih_drake.study.rundir import RunDir, SampleLog, atomic_write_text
+
+FAST = ["--executor", "inline", "--no-progress"]
+
+
+def _study(tmp_path: Path, **over) -> Path:
+    cfg = {
+        "iterations": 200,
+        "simulator": {"backend": "surrogate"},
+        "resample": {"candidates": 3, "repeats": 20},
+        "report": {"replays": False},
+        "naive": {"repeats": 3, "batch_size": 7},
+        "bandwidth": {"repetitions": 2, "samples": 300},
+    }
+    cfg.update(over)
+    p = tmp_path / "study.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    return p
+
+
+@pytest.fixture(scope="module")
+def learn_run(tmp_path_factory) -> Path:
+    """One finished surrogate learn run shared by the read-only tests below."""
+    tmp = tmp_path_factory.mktemp("learn")
+    run = tmp / "run"
+    assert main(["learn", "--config", str(_study(tmp)), "--out", str(run), *FAST]) == 0
+    return run
+
+
+def test_learn_writes_every_result_file(learn_run):
+    run = learn_run
+    for name in (
+        "config.yaml",
+        "run.json",
+        "learn.jsonl",
+        "learn.ckpt",
+        "samples.csv",
+        "candidates.csv",
+        "resample.csv",
+        "progress.png",
+        "slices.png",
+        "report.md",
+    ):
+        assert (run / name).is_file(), name
+    report = (run / "report.md").read_text()
+    assert "## Chosen parameter set" in report and "![slices](slices.png)" in report
+    table = (run / "resample.csv").read_text().splitlines()
+    assert table[0].startswith("rank,index,x_mm") and len(table) == 4
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["sessions"][0]["status"] == "done" and meta["stages"]["learn"]["samples"] == 200
+
+
+def test_naive_samples_the_chosen_points_and_resumes_without_repeating(tmp_path):
+    run = tmp_path / "naive"
+    args = ["naive", "--config", str(_study(tmp_path)), "--points", "5,17,2000", *FAST]
+    assert main([*args, "--out", str(run)]) == 0
+    rows = RunDir(run).log("naive").read()
+    assert sorted((r["index"], r["rep"]) for r in rows) == [
+        (i, k) for i in (5, 17, 2000) for k in range(3)
+    ]
+    lines = (run / "naive.csv").read_text().splitlines()
+    assert lines[0] == "index,x_mm,theta_deg,phi_deg,y_mm,n,successes,mean,half_width"
+    assert len(lines) == 4
+    # drop the last rows as if killed; resume re-runs exactly those, with the same seeds
+    log = RunDir(run).log("naive")
+    log.rewrite(rows[:4])
+    assert main(["naive", "--resume", str(run), *FAST[:-1], "--no-progress"]) == 0
+    again = RunDir(run).log("naive").read()
+    key = lambda r: (r["index"], r["rep"], r["seed"], r["success"])  # noqa: E731
+    assert sorted(map(key, again)) == sorted(map(key, rows))
+
+
+def test_resample_command_adds_repetitions_and_keeps_the_old_ones(learn_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(learn_run, run)
+    before = RunDir(run).log("resample").read()
+    assert (
+        main(["resample", str(run), "--repeats", "30", "--executor", "inline", "--no-progress"])
+        == 0
+    )
+    after = RunDir(run).log("resample").read()
+    assert after[: len(before)] == before and len(after) == 3 * 30
+    assert "n=30" in (run / "report.md").read_text()
+
+
+def test_bandwidth_writes_a_loadable_study_config_with_the_cv_bandwidth(tmp_path):
+    out = tmp_path / "with_bw.yaml"
+    run = tmp_path / "bw"
+    args = [
+        "bandwidth",
+        "--config",
+        str(_study(tmp_path)),
+        "--out",
+        str(run),
+        "--write-config",
+        str(out),
+    ]
+    assert main([*args, *FAST]) == 0
+    cfg = load_study(out)
+    table = (run / "bandwidth.csv").read_text().splitlines()
+    mean = [float(v) for v in table[-1].split(",")[1:]]
+    np.testing.assert_allclose(cfg.learner.bandwidth, mean, rtol=1e-3)
+    assert all(0 < h for h in cfg.learner.bandwidth) and len(table) == 4
+
+
+def test_export_of_a_run_writes_the_robot_files_of_its_chosen_set(learn_run, tmp_path):
+    run = learn_run
+    assert main(["export", str(run), "--out", str(tmp_path / "export")]) == 0
+    meta = yaml.safe_load((tmp_path / "export" / "params.yaml").read_text())
+    chosen = [
+        line for line in (run / "report.md").read_text().splitlines() if line.startswith("**x =")
+    ]
+    assert chosen and f"x = {meta['params']['x_mm']:.3f} mm" in chosen[0]
+    assert (tmp_path / "export" / "insertion.script").read_text().startswith("def pih_insertion")
+    assert json.loads((tmp_path / "export" / "insertion.json").read_text())
+    assert meta["run"] == str(run.resolve()) and meta["resampled_n"] == 20
+
+
+def test_report_rebuild_gives_the_same_tables(learn_run):
+    run = learn_run
+    first = [(run / n).read_text() for n in ("candidates.csv", "resample.csv", "samples.csv")]
+    assert main(["report", str(run)]) == 0
+    assert [
+        (run / n).read_text() for n in ("candidates.csv", "resample.csv", "samples.csv")
+    ] == first
+
+
+def test_sample_log_drops_a_torn_last_line_and_rejects_an_edited_middle(tmp_path):
+    log = SampleLog(tmp_path / "x.jsonl")
+    log.append([{"a": 1}, {"a": 2}])
+    with open(log.path, "ab") as f:
+        f.write(b'{"a": 3')
+    assert log.read(repair=True) == [{"a": 1}, {"a": 2}]
+    assert log.path.read_bytes() == b'{"a":1}\n{"a":2}\n'
+    log.path.write_bytes(b'{"a":1}\nnot json\n{"a":2}\n')
+    with pytest.raises(Exception, match="line 2 is not valid JSON"):
+        log.read()
+
+
+def test_atomic_write_leaves_no_temporary_file(tmp_path):
+    p = tmp_path / "f.txt"
+    atomic_write_text(p, "one")
+    atomic_write_text(p, "two")
+    assert p.read_text() == "two" and [q.name for q in tmp_path.iterdir()] == ["f.txt"]
