@@ -216,7 +216,7 @@ def _new_or_resumed(args, kind: str):
 # --- commands --------------------------------------------------------------------------------
 def _run_stage(args, argv, kind: str, body) -> int:
     from pih_drake.study.executors import ExecutorError, make_executor
-    from pih_drake.study.rundir import RunDir, atomic_write_text
+    from pih_drake.study.rundir import RunDir
 
     path, cfg, new = _new_or_resumed(args, kind)
     executor = make_executor(cfg)  # connects to Dask before anything is written
@@ -225,15 +225,7 @@ def _run_stage(args, argv, kind: str, body) -> int:
             run = RunDir.create(path, cfg, kind, argv)
         else:
             run = RunDir(path)
-            import yaml
-
-            from pih_drake.study.config import dump
-
-            atomic_write_text(
-                run.file(RunDir.CONFIG),
-                f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
-                + yaml.safe_dump(dump(cfg), sort_keys=False),
-            )
+            _write_config(run, cfg)
         print(f"run directory: {run.path}", file=sys.stderr, flush=True)
         session = run.start_session(argv, f"{executor.name}x{executor.workers}")
         t0 = time.perf_counter()
@@ -314,12 +306,47 @@ def cmd_resample(args, argv) -> int:
     for opt in ("workers", "executor", "scheduler"):
         if getattr(args, opt) is not None:
             ov[OVERRIDES[opt]] = getattr(args, opt)
-    cfg = config_from_data(apply_overrides(dump(cfg), ov), where="resample")
+    try:
+        cfg = config_from_data(apply_overrides(dump(cfg), ov), where="resample")
+    except ConfigError as e:
+        raise ConfigError(f"{e}{_flag_for(str(e), ov)}") from None
     _check_backend(cfg)
-    with make_executor(cfg) as executor:
-        finish.resample_and_report(run, cfg, executor, progress=not args.no_progress)
+    executor = make_executor(cfg)
+    try:
+        _write_config(run, cfg)  # the re-sampling settings now in force (report reads them)
+        session = run.start_session(argv, f"{executor.name}x{executor.workers}")
+        t0 = time.perf_counter()
+        status = "failed"
+        try:
+            finish.resample_and_report(run, cfg, executor, progress=not args.no_progress)
+            status = "done"
+        except KeyboardInterrupt:
+            status = "interrupted"
+            print(
+                f"interrupted; continue with: python -m pih_drake.study resample {run.path}"
+                f" (then `report {run.path}` for a report of what is done)",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
+        finally:
+            run.end_session(session, time.perf_counter() - t0, status)
+    finally:
+        executor.close()
     print(f"done: {run.file('resample.csv')}", file=sys.stderr)
     return EXIT_OK
+
+
+def _write_config(run, cfg) -> None:
+    import yaml
+
+    from pih_drake.study.config import dump
+    from pih_drake.study.rundir import RunDir, atomic_write_text
+
+    atomic_write_text(
+        run.file(RunDir.CONFIG),
+        f"# Resolved config of a pih_drake {run.kind} run (python -m pih_drake.study).\n"
+        + yaml.safe_dump(dump(cfg), sort_keys=False),
+    )
 
 
 def _params_arg(values):

@@ -218,6 +218,7 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
     write_candidates(run, cands)
     res_rows = run.log("resample").read()
     table = resample_table(cfg, cands, res_rows)
+    n_res = sum(t["n"] for t in table)
     if res_rows:
         write_resample(run, table)
     chosen = choose(table)
@@ -277,8 +278,8 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         + ".",
         f"- Simulator: {cfg.simulator.backend}; perturbation N(0, {cfg.simulator.perturbation.sigma_mm} mm)"
         f" truncated at {cfg.simulator.perturbation.max_mm} mm; study seed {cfg.seed}.",
-        f"- Iterations: {len(rows)} of {cfg.iterations} learning simulations, {len(res_rows)} re-sampling"
-        f" simulations ({cfg.resample.candidates} candidates x {cfg.resample.repeats}).",
+        f"- Iterations: {len(rows)} of {cfg.iterations} learning simulations; {n_res} of"
+        f" {cfg.resample.candidates} x {cfg.resample.repeats} re-sampling simulations.",
         f"- Wall time: {_fmt_s(wall)} over {len(sessions)} session(s) ("
         + "; ".join(
             f"{s.get('executor', '?')}: {_fmt_s(float(s.get('wall_s') or 0))}, {s.get('status', 'in progress')}"

@@ -136,11 +136,14 @@ def plot_slices(
             cmap="viridis",
         )
         finite = np.isfinite(sl)
-        if contour is not None and finite.any() and len(xs) > 1 and len(ts) > 1:
-            if np.max(sl[finite]) < contour:
-                pass
-            else:
-                ax.contour(xs, ts, sl.T, levels=[contour], colors="red", linewidths=1.0)
+        if (
+            contour is not None
+            and finite.any()
+            and np.max(sl[finite]) >= contour
+            and len(xs) > 1
+            and len(ts) > 1
+        ):
+            ax.contour(xs, ts, sl.T, levels=[contour], colors="red", linewidths=1.0)
 
         def _on_slice(indices, k=k):
             if ip is None:

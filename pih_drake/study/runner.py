@@ -410,9 +410,13 @@ def run_resample(
     repeats: int,
     progress: bool = True,
 ):
-    """Re-simulate each grid point of ``indices`` ``repeats`` times (keys: point, repetition)."""
+    """Re-simulate each grid point of ``indices`` ``repeats`` times (keys: point, repetition).
+
+    Repetition-major order: an interrupted re-sampling has (nearly) as many episodes for
+    every candidate, and ``resample --resume``/``--repeats`` continue it.
+    """
     grid = cfg.grid.build()
-    keys = [(int(i), r) for i in indices for r in range(repeats)]
+    keys = [(int(i), r) for r in range(repeats) for i in indices]
     return run_keyed(
         run,
         "resample",
