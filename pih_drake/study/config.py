@@ -332,6 +332,11 @@ def _check_grid(cfg: StudyConfig) -> ParameterGrid:
             f"learner.bandwidth must have {dims} values (one per grid axis {', '.join(grid.names)}),"
             f" got {len(cfg.learner.bandwidth)}"
         )
+    if cfg.learner.batch_size is not None and cfg.learner.batch_size > len(grid):
+        raise ConfigError(
+            f"learner.batch_size must be at most the {len(grid)} grid points, got"
+            f" {cfg.learner.batch_size}"
+        )
     if cfg.naive.points is not None:
         for i, p in enumerate(cfg.naive.points):
             _require(
@@ -434,7 +439,8 @@ def resolve(cfg: StudyConfig) -> StudyConfig:
     """Freeze the choices made at start: the batch size, absolute file paths."""
     learner = cfg.learner
     if learner.batch_size is None:
-        learner = replace(learner, batch_size=2 * cfg.execution.workers)
+        size = len(cfg.grid.build())
+        learner = replace(learner, batch_size=min(2 * cfg.execution.workers, size))
     sim = cfg.simulator
     if sim.scenario is not None:
         sim = replace(sim, scenario=str(Path(sim.scenario).resolve()))
