@@ -128,7 +128,11 @@ def _worker_main(conn, spec: SimSpec) -> None:
             return
         if task is None:
             return
-        conn.send(("result", run_task(sim, task)))
+        result = run_task(sim, task)
+        try:
+            conn.send(("result", result))
+        except (BrokenPipeError, OSError):
+            return  # the study process is gone (killed): nothing to report to
 
 
 class _Submission:
