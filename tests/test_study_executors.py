@@ -123,13 +123,13 @@ def test_local_workers_give_the_inline_outcomes_in_task_order():
     assert _outcomes(results) == _reference(tasks)
 
 
-def test_dask_local_cluster_runs_episodes_with_one_simulator_per_worker(tmp_path):
+def test_dask_local_cluster_runs_episodes_and_survives_a_killed_worker(tmp_path):
     distributed = pytest.importorskip("distributed")
     tasks = _tasks(24)
     study = tmp_path / "s.yaml"
     study.write_text(
-        "iterations: 60\nsimulator: {backend: surrogate}\nlearner: {batch_size: 6}\n"
-        "resample: {candidates: 2, repeats: 4}\nreport: {replays: false}\n"
+        "iterations: 36\nsimulator: {backend: surrogate}\nlearner: {batch_size: 6}\n"
+        "resample: {candidates: 2, repeats: 2}\nreport: {replays: false}\n"
     )
     common = ["learn", "--config", str(study), "--no-progress"]
     with distributed.LocalCluster(
@@ -140,6 +140,14 @@ def test_dask_local_cluster_runs_episodes_with_one_simulator_per_worker(tmp_path
             seen = []
             results = ex.run(tasks, on_result=seen.append)
             pools = ex.client.run(_pool_sizes)
+            # SIGKILL a worker mid-episode: the nanny restarts it, Dask reschedules the task
+            slow = DaskExecutor(SimSpec("surrogate", cost_s=0.4), cluster.scheduler_address)
+            pids = list(slow.client.run(os.getpid).values())
+            ticket = slow.submit(tasks[:6])
+            time.sleep(1.0)
+            os.kill(pids[0], signal.SIGKILL)
+            after_kill = slow.collect(ticket)
+            slow.close()
         addr = cluster.scheduler_address
         assert (
             main([*common, "--executor", "dask", "--scheduler", addr, "--out", str(tmp_path / "d")])
@@ -153,10 +161,12 @@ def test_dask_local_cluster_runs_episodes_with_one_simulator_per_worker(tmp_path
         ]
         for k in ("d", "i")
     ]
-    assert logs[0] == logs[1] and len(logs[0]) == 60
+    assert logs[0] == logs[1] and len(logs[0]) == 36
     assert _outcomes(results) == _reference(tasks)
     assert len(seen) == 24 and len({r["worker"] for r in results}) == 2
     assert sorted(pools.values()) == [1, 1]  # built once per worker, by the plugin
+    assert _outcomes(after_kill) == _reference(tasks[:6])
+    assert all(r["reason"] != "worker_crash" for r in after_kill)
 
 
 def _pool_sizes():
