@@ -204,6 +204,12 @@ def _new_or_resumed(args, kind: str):
         except ConfigError as e:
             raise ConfigError(f"{e}{_flag_for(str(e), overrides)}") from None
         _check_backend(cfg)
+        if kind == "learn" and args.iterations is not None:
+            done = len(run.log("learn").read())
+            if args.iterations < done:
+                raise UsageError(
+                    f"--iterations {args.iterations} is below the {done} simulations already done"
+                )
         return run.path, cfg, False
     try:
         cfg = resolve(load_study(args.config, overrides))
