@@ -282,7 +282,7 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         f" {cfg.resample.candidates} x {cfg.resample.repeats} re-sampling simulations.",
         f"- Wall time: {_fmt_s(wall)} over {len(sessions)} session(s) ("
         + "; ".join(
-            f"{s.get('executor', '?')}: {_fmt_s(float(s.get('wall_s') or 0))}, {s.get('status', 'in progress')}"
+            f"{s.get('executor', '?')}: {_fmt_s(float(s.get('wall_s') or 0))}, {s.get('status', 'this session')}"
             for s in sessions
         )
         + f"); {sims / wall:.1f} simulations/s overall, {1000 * sim_wall / max(sims, 1):.1f} ms"
@@ -348,8 +348,8 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         "",
         f"Blue: grid points still in consideration after global exclusion; red: success rate over"
         f" the last {window} simulations. Rolling success reached 80 % at iteration "
-        f"{m80 or 'never'}, 90 % at {m90 or 'never'}; fewer than {mark} points were left from"
-        f" iteration {cmark or 'never'}"
+        f"{m80 or '- (not reached)'}, 90 % at {m90 or '- (not reached)'}; fewer than {mark}"
+        f" points were left from iteration {cmark or '- (not reached)'}"
         + (" (paper, KDE: 633, 1610, 722)" if mark == 2000 else "")
         + ". Final: "
         f"{int(cand[-1]) if len(cand) else '-'} points in consideration, rolling success "

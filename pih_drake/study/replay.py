@@ -59,7 +59,12 @@ def replay_params(params: ActionParams, seed: int, out: Path, scenario: str | No
 
 
 def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
-    """Replays of a run's chosen point and its bad points into ``replays/``."""
+    """Replays of a run's chosen point and its bad points into ``replays/``.
+
+    With the Drake backend the replayed episodes are logged ones: a successful episode of
+    the chosen point (from the re-sampling) and a failed one of each bad point, so the
+    replay shows what the tables count. Otherwise seeds come from the replay stream.
+    """
     from pih_drake.study import finish
     from pih_drake.study.runner import load_learn_state
 
@@ -75,15 +80,20 @@ def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
     bad = finish.bad_points(learner, grid, rows, chosen["index"], cfg.report.bad_points)
     folder = Path(out_dir) if out_dir is not None else run.file("replays")
     folder.mkdir(parents=True, exist_ok=True)
-    jobs = [
-        (
-            grid.params(chosen["index"]),
-            episode_seed(cfg.seed, "replay", chosen["index"]),
-            folder / "chosen.html",
-        )
-    ]
+    res_rows = run.log("resample").read()
+
+    def seed_for(index: int, success: bool) -> int:
+        # With the Drake backend, replay a logged episode of the wanted outcome (the same
+        # seed reproduces it): a success of the chosen point, a failure of a bad point.
+        if cfg.simulator.backend == "drake":
+            for r in res_rows + rows:
+                if r["index"] == index and r["success"] == success:
+                    return int(r["seed"])
+        return episode_seed(cfg.seed, "replay", index)
+
+    jobs = [(grid.params(chosen["index"]), seed_for(chosen["index"], True), folder / "chosen.html")]
     for k, i in enumerate(bad, 1):
-        jobs.append((grid.params(i), episode_seed(cfg.seed, "replay", i), folder / f"bad-{k}.html"))
+        jobs.append((grid.params(i), seed_for(i, False), folder / f"bad-{k}.html"))
     results = _record(spec, jobs)
     files, what = [], []
     for (p, s, out), r, label in zip(
