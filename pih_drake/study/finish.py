@@ -21,8 +21,17 @@ from pih_drake.study.config import StudyConfig
 from pih_drake.study.rundir import RunDir, atomic_write_text
 from pih_drake.study.runner import binomial_ci, load_learn_state, run_resample
 
-#: Iterations at which progress.png tabulates the candidates left (the paper's table).
-PROGRESS_MARKS = (100, 250, 500, 750, 1000, 1500, 2000, 3000, 5000, 10000, 20000)
+
+def progress_marks(n: int, count: int = 8) -> tuple[int, ...]:
+    """Round iteration numbers (1, 2, 5 x 10^k apart) at which progress.png tabulates the
+    points left, as the table under the paper's Figure 4."""
+    if n < 2:
+        return ()
+    raw = n / count
+    mag = 10 ** int(np.floor(np.log10(raw)))
+    step = next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
+    step = max(1, int(round(step)))
+    return tuple(range(step, n + 1, step))
 
 
 def _csv_text(header: list[str], rows: list[list]) -> str:
@@ -234,7 +243,7 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         out,
         window,
         f"{cfg.name}: {rep}, {len(grid)} points, seed {cfg.seed}",
-        PROGRESS_MARKS,
+        progress_marks(len(rows)),
     )
     mean, hw = learner.estimate()
     bad = bad_points(learner, grid, rows, chosen["index"] if chosen else 0, cfg.report.bad_points)
