@@ -49,12 +49,16 @@ class Progress:
             smoothing=0.05,
         )
         self.candidates: int | None = None
+        self.seen = 0
 
     def seed_window(self, outcomes) -> None:
         self.window.extend(bool(o) for o in outcomes)
 
     def on_result(self, r: dict) -> None:
         self.window.append(bool(r["success"]))
+        self.seen += 1
+        if self.seen % 8 == 0:
+            self.refresh()
         self.bar.update(1)
 
     def set_candidates(self, n: int) -> None:
