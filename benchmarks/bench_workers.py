@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import sys
 import tempfile
 import time
@@ -28,14 +29,17 @@ sys.path.insert(0, str(ROOT))
 from pih_drake.study.__main__ import main  # noqa: E402
 
 
-def rate(run_dir: Path) -> tuple[float, int, float]:
-    """(simulations/s, simulations counted, mean episode wall s) after the first batch."""
+def rate(run_dir: Path) -> tuple[float, int, float, float]:
+    """(simulations/s, simulations counted, mean episode wall s, CPU/wall of the episodes)
+    after the first batch. CPU/wall < 1 means the workers waited for a core (other jobs)."""
     rows = [json.loads(line) for line in (run_dir / "learn.jsonl").read_text().splitlines()]
     first = [r for r in rows if r["batch"] == 0]
     rest = [r for r in rows if r["batch"] > 0]
     t0 = max(r["t"] for r in first)
     t1 = max(r["t"] for r in rest)
-    return len(rest) / (t1 - t0), len(rest), sum(r["wall_s"] for r in rows) / len(rows)
+    wall = sum(r["wall_s"] for r in rows)
+    cpu = sum(r["diag"].get("cpu_s", 0.0) for r in rows)
+    return len(rest) / (t1 - t0), len(rest), wall / len(rows), cpu / wall
 
 
 def bench(backend: str, workers: int, iterations: int, cost_s: float, tmp: Path) -> dict:
@@ -54,8 +58,15 @@ def bench(backend: str, workers: int, iterations: int, cost_s: float, tmp: Path)
     t = time.perf_counter()
     assert main(["learn", "--config", str(cfg), "--out", str(out), "--no-progress"]) == 0
     total = time.perf_counter() - t
-    r, n, ep = rate(out)
-    return {"workers": workers, "sims_per_s": r, "counted": n, "episode_s": ep, "total_s": total}
+    r, n, ep, eff = rate(out)
+    return {
+        "workers": workers,
+        "sims_per_s": r,
+        "counted": n,
+        "episode_s": ep,
+        "cpu_share": eff,
+        "total_s": total,
+    }
 
 
 def main_bench() -> None:
@@ -75,14 +86,21 @@ def main_bench() -> None:
         + (f" (cost {a.cost_s} s/episode)" if a.backend == "surrogate" else "")
         + f", {iterations} iterations, batch 4, learner KDE on the paper grid"
     )
-    print("| workers | simulations/s | episode wall [s] | whole command [s] |")
-    print("| --- | --- | --- | --- |")
+    print("| workers | simulations/s | episode wall [s] | episode CPU / wall | whole command [s] |")
+    print("| --- | --- | --- | --- | --- |")
     for r in res:
         print(
-            f"| {r['workers']} | {r['sims_per_s']:.2f} | {r['episode_s']:.3f} | {r['total_s']:.1f} |"
+            f"| {r['workers']} | {r['sims_per_s']:.2f} | {r['episode_s']:.3f} |"
+            f" {r['cpu_share']:.2f} | {r['total_s']:.1f} |"
         )
+    speedup = res[1]["sims_per_s"] / res[0]["sims_per_s"]
+    print(f"speed-up 2 vs 1 workers: {speedup:.2f}x (target >= 1.8x)")
+    # The rate per CPU the workers actually got: what the executor achieves on free cores
+    # (the machine is shared; episode CPU / wall < 1 is the share other jobs took).
+    per_cpu = [r["sims_per_s"] / r["cpu_share"] for r in res]
     print(
-        f"speed-up 2 vs 1 workers: {res[1]['sims_per_s'] / res[0]['sims_per_s']:.2f}x (target >= 1.8x)"
+        f"speed-up per CPU actually available: {per_cpu[1] / per_cpu[0]:.2f}x;"
+        f" load average {os.getloadavg()[0]:.1f}"
     )
 
 

@@ -172,6 +172,7 @@ def build_simulator(spec: SimSpec):
 def run_task(sim, task: dict) -> dict:
     """Run one task on a built simulator; never raises (errors are ``sim_error`` failures)."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         params = ActionParams(**task["params"])
         out = sim.run(params, int(task["seed"]), record=task.get("record"))
@@ -179,6 +180,7 @@ def run_task(sim, task: dict) -> dict:
         msg = f"{type(e).__name__}: {e}".splitlines()[0][:300]
         out = {"success": False, "reason": "sim_error", "error": msg}
     out["wall_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.process_time() - c0  # < wall_s: the worker waited for a core
     out["worker"] = os.getpid()
     out["sample"] = task["sample"]
     return out
