@@ -305,7 +305,12 @@ class EpisodeRunner:
         if self._rec_rig is None:
             from pih_drake.cell import make_meshcat
 
-            self._rec_rig = _Rig(self.scenario, self.settings, make_meshcat())
+            mc = make_meshcat()
+            self._rec_rig = _Rig(self.scenario, self.settings, mc)
+            # Look at the bore entry from the side and above, so that millimetre motion of
+            # the pipe and the fitting reads in the replay (the whole cell is 1 m across).
+            h = self._X_WH[:3, 3]
+            mc.SetCameraPose(h + np.array([-0.12, -0.22, 0.10]), h + np.array([-0.04, 0.0, 0.0]))
         return self._rec_rig
 
     def _simulate(self, params, seed, pert, path, times, q, record, t0) -> EpisodeResult:
