@@ -121,6 +121,7 @@ class EpisodeResult:
         max_penetration_m: largest penetration estimated from the peak hydroelastic pressure
             (``p_max / E * pipe radius``; the pipe's pressure field is E at its axis).
         sim_time_s: simulated time at the end of the episode.
+        contact_time_s: simulated time with the pipe in contact (the costly part).
         wall_time_s: wall-clock time of the episode (planning included).
         perturbation: the grasp offsets of this seed.
         message: detail for ``sim_error`` / ``unreachable`` (empty otherwise).
@@ -136,6 +137,7 @@ class EpisodeResult:
     peak_travel_m: float = 0.0
     max_penetration_m: float = 0.0
     sim_time_s: float = 0.0
+    contact_time_s: float = 0.0
     wall_time_s: float = 0.0
     perturbation: GraspPerturbation = field(default_factory=GraspPerturbation)
     message: str = ""
@@ -278,27 +280,32 @@ class EpisodeRunner:
         seed: int,
         times: Sequence[float],
         q: np.ndarray,
+        X_HP: np.ndarray | None = None,
         record: str | Path | None = None,
+        perturbation: GraspPerturbation | None = None,
     ) -> EpisodeResult:
-        """Run an episode on a given joint path (times (N,), q (N, 6)) instead of the plan.
+        """Run an episode on a given joint path instead of the plan of ``params``.
 
-        The outcome is still judged against the plan of ``params`` (command lag, phases).
-        For tests and tools that feed their own arm motion.
+        For tests and tools that feed their own arm motion (variants of the three
+        movements, corrupted commands).
+
+        Args:
+            params: recorded in the result; its plan gives the phase times (success is
+                judged from the start of movement 3) unless ``X_HP`` is given.
+            seed, record, perturbation: as for ``run``.
+            times: (N,) increasing times, s.
+            q: (N, 6) UR5 joint angles, rad.
+            X_HP: optional (N, 4, 4) commanded poses of the nominal pipe end P in H at
+                ``times`` (for the jam test); default the plan of ``params``.
         """
         from pih_drake import trajectory as T
 
         t0 = time.perf_counter()
         path = T.plan_insertion(params, self.scenario, self.timing)
-        return self._simulate(
-            params,
-            int(seed),
-            sample_perturbation(seed),
-            path,
-            np.asarray(times, float),
-            np.asarray(q, float),
-            record,
-            t0,
-        )
+        pert = perturbation if perturbation is not None else sample_perturbation(seed)
+        times, q = np.asarray(times, float), np.asarray(q, float)
+        cmd = (times, np.asarray(X_HP, float)) if X_HP is not None else None
+        return self._simulate(params, int(seed), pert, path, times, q, record, t0, cmd)
 
     # -- internals ------------------------------------------------------------------------
     def _recording_rig(self) -> _Rig:
@@ -313,7 +320,7 @@ class EpisodeRunner:
             mc.SetCameraPose(h + np.array([-0.12, -0.22, 0.10]), h + np.array([-0.04, 0.0, 0.0]))
         return self._rec_rig
 
-    def _simulate(self, params, seed, pert, path, times, q, record, t0) -> EpisodeResult:
+    def _simulate(self, params, seed, pert, path, times, q, record, t0, cmd=None) -> EpisodeResult:
         from pydrake.trajectories import PiecewisePolynomial
 
         rig = self._recording_rig() if record is not None else self._rig
@@ -345,9 +352,10 @@ class EpisodeRunner:
         C.set_grasp_offset(rig.cell, pc, dx, dy)
 
         # Commanded position of the nominal pipe end in world, at the path's sample times.
-        t_cmd, X_HP = path.sample()
+        t_cmd, X_HP = cmd if cmd is not None else path.sample()
         p_cmd = (self._X_WH[:3, :3] @ X_HP[:, :3, 3].T).T + self._X_WH[:3, 3]
-        mon = _Monitor(rig, st, self.scenario, t_cmd, p_cmd, path.segment_times[2], T_end, t0)
+        t_insert = path.segment_times[2] if cmd is None else 0.0
+        mon = _Monitor(rig, st, self.scenario, t_cmd, p_cmd, t_insert, T_end, t0)
         sim = rig.simulator
         sim.set_monitor(mon)
         if record is not None:
@@ -378,6 +386,7 @@ class EpisodeRunner:
             peak_travel_m=mon.peak_travel,
             max_penetration_m=mon.max_pen,
             sim_time_s=float(ctx.get_time()),
+            contact_time_s=mon.contact_steps * self.time_step_s,
             wall_time_s=time.perf_counter() - t0,
             message=mon.message,
         )
@@ -413,6 +422,7 @@ class _Monitor:
         self.peak_travel = 0.0
         self.max_pen = 0.0
         self.lag_since: float | None = None
+        self.contact_steps = 0
         self.last_t = -1.0
 
     def __call__(self, context):
@@ -440,6 +450,8 @@ class _Monitor:
                 self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.pipe_r)
         for i in range(cr.num_point_pair_contacts()):
             f += float(np.linalg.norm(cr.point_pair_contact_info(i).contact_force()))
+        if f > 0.0:
+            self.contact_steps += 1
         self.window[self.k % len(self.window)] = f
         self.k += 1
         f_avg = float(self.window.mean()) if self.k >= len(self.window) else 0.0

@@ -1,0 +1,101 @@
+"""Episode cost: build time, wall time per episode, real-time factor, memory.
+
+    nice /work/venv/bin/python benchmarks/bench_episode.py [--episodes 50] [--leak 500]
+
+Prints the diagram build time, the median / p90 wall time per episode over random points of
+ParameterGrid.paper() (random seeds), the real-time factor (simulated / wall time), the
+outcome mix, the peak RSS, and the RSS growth over ``--leak`` further episodes (after a
+warm-up of 20). Single process, single thread: one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+from collections import Counter
+
+import numpy as np
+
+from pih_drake.params import ParameterGrid
+
+
+def rss_mb() -> float:
+    """Current resident set size (MB) from /proc/self/statm."""
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * resource.getpagesize() / 2**20
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--leak", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+
+    rss0 = rss_mb()
+    t0 = time.perf_counter()
+    from pih_drake.sim import EpisodeRunner
+
+    runner = EpisodeRunner()
+    build = time.perf_counter() - t0
+    print(f"build (import + diagram): {build:.2f} s (diagram only {runner.build_time_s:.2f} s)")
+    print(f"RSS before import {rss0:.0f} MB, after build {rss_mb():.0f} MB")
+
+    grid = ParameterGrid.paper()
+    rng = np.random.default_rng(a.seed)
+    idx = rng.integers(0, len(grid), a.episodes)
+    seeds = rng.integers(0, 2**31 - 1, a.episodes)
+    walls, sims, reasons = [], [], Counter()
+    fit_rows = []  # (free sim s, contact sim s, 1) -> wall s
+    for i, s in zip(idx, seeds):
+        r = runner.run(grid.params(int(i)), int(s))
+        walls.append(r.wall_time_s)
+        sims.append(r.sim_time_s)
+        reasons[r.reason] += 1
+        fit_rows.append((r.sim_time_s - r.contact_time_s, r.contact_time_s, 1.0, r.wall_time_s))
+    walls, sims = np.array(walls), np.array(sims)
+    print(
+        f"{a.episodes} episodes at random grid points: wall median {np.median(walls):.3f} s, "
+        f"p90 {np.percentile(walls, 90):.3f} s, max {walls.max():.3f} s; "
+        f"simulated median {np.median(sims):.2f} s; real-time factor "
+        f"{sims.sum() / walls.sum():.2f} (simulated s per wall s)"
+    )
+    print(f"outcomes: {dict(reasons)}")
+
+    # the straight insertion (all contact on success), for reference
+    from pih_drake.params import ActionParams
+
+    rs = [runner.run(ActionParams(0.0, 0.0, 0.0), s) for s in range(10)]
+    w = [r.wall_time_s for r in rs]
+    print(f"straight insertion x=0 theta=0 phi=0, 10 seeds: wall median {np.median(w):.3f} s")
+    fit_rows += [
+        (r.sim_time_s - r.contact_time_s, r.contact_time_s, 1.0, r.wall_time_s) for r in rs
+    ]
+    A = np.array(fit_rows)
+    coef, *_ = np.linalg.lstsq(A[:, :3], A[:, 3], rcond=None)
+    print(
+        f"wall-time model over those {len(A)} episodes (least squares): "
+        f"{coef[0]:.3f} s per simulated s of free motion, {coef[1]:.3f} s per simulated s "
+        f"in contact, {coef[2] * 1e3:.0f} ms per episode fixed (planning, IK, reset)"
+    )
+
+    if a.leak:
+        for k in range(20):
+            runner.run(grid.params(int(rng.integers(len(grid)))), k)
+        before = rss_mb()
+        t1 = time.perf_counter()
+        for _ in range(a.leak):
+            runner.run(grid.params(int(rng.integers(len(grid)))), int(rng.integers(2**31 - 1)))
+        after = rss_mb()
+        print(
+            f"RSS over {a.leak} more episodes: {before:.1f} -> {after:.1f} MB "
+            f"(growth {after - before:+.1f} MB) in {time.perf_counter() - t1:.0f} s"
+        )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS {peak:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
