@@ -71,6 +71,12 @@ class InsertionExport:
         return self.joints.times
 
     @property
+    def ideal_parts_enter_bore(self) -> bool:
+        """Whether the ideal pipe fits the bore at rest in movement 3 (|x + y sin theta| <=
+        clearance). Otherwise the path relies on the fitting's upward compliance, or jams."""
+        return abs(self.path.final_offset_m) <= self.scenario.clearance_m
+
+    @property
     def q(self) -> np.ndarray:
         return self.joints.q
 
@@ -147,6 +153,7 @@ def to_json_data(ex: InsertionExport) -> dict:
         "ideal_path": {
             "final_offset_m": path.final_offset_m,
             "radial_clearance_m": sc.clearance_m,
+            "ideal_parts_enter_bore": ex.ideal_parts_enter_bore,
             "rotation_point_in_H_m": path.rotation_point.tolist(),
         },
         "rate_hz": ex.rate_hz,
@@ -184,6 +191,9 @@ def to_urscript(ex: InsertionExport) -> str:
         f" y={p.y_mm:g} mm",
         f"  # duration {path.duration:.4f} s, {len(jp.times)} samples at {ex.rate_hz:g} Hz,"
         f" IK branch {BRANCH_NAMES[jp.branch]}",
+        f"  # movement 3 runs {path.final_offset_m * 1e3:+.3f} mm off the bore axis (radial clearance"
+        f" {sc.clearance_m * 1e3:.3f} mm): ideal parts "
+        + ("enter the bore." if ex.ideal_parts_enter_bore else "hit the entry face!"),
         "  # units: rad, s, m. Joint angles = UR5 DH angles = controller joint angles.",
         "  # Start near the approach start: the movej below goes there in joint space.",
         f"  set_tcp(p{_vec(tcp)})",
@@ -254,6 +264,12 @@ def run(args: argparse.Namespace) -> int:
     except (ParameterError, PlanningError, KinematicsError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if not ex.ideal_parts_enter_bore:
+        print(
+            f"warning: movement 3 runs {ex.path.final_offset_m * 1e3:+.3f} mm off the bore axis"
+            f" (clearance {ex.scenario.clearance_m * 1e3:.3f} mm): ideal parts hit the entry face",
+            file=sys.stderr,
+        )
     text = to_urscript(ex) if args.format == "urscript" else to_json(ex)
     if args.out is None:
         sys.stdout.write(text)

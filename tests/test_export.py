@@ -99,8 +99,10 @@ def test_cli_writes_a_json_file(tmp_path):
 
 
 def test_cli_prints_urscript_and_rejects_bad_parameters(capsys):
-    assert main(["--x", "0", "--theta", "5", "--format", "urscript"]) == 0
-    assert capsys.readouterr().out.startswith("def pih_insertion():")
+    assert main(["--x", "-0.87", "--theta", "5", "--format", "urscript"]) == 0
+    out = capsys.readouterr()
+    assert out.out.startswith("def pih_insertion():") and out.err == ""
+    assert "ideal parts enter the bore." in out.out
     assert main(["--x", "1.2", "--theta", "nan"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: theta_deg must be in [0, 30]") and err.count("\n") == 1
@@ -114,6 +116,16 @@ def test_cli_reports_an_unreachable_cell_in_one_line(tmp_path, capsys):
     assert main(["--x", "0", "--theta", "5", "--scenario", str(sc)]) == 2
     err = capsys.readouterr().err
     assert "out of reach of the UR5" in err and err.count("\n") == 1
+
+
+def test_cli_warns_when_ideal_parts_would_hit_the_entry_face(capsys):
+    # x + y sin(theta) = 1.2 + 10 sin(12 deg) = 3.28 mm > 0.4 mm clearance.
+    assert main(["--x", "1.2", "--theta", "12", "--format", "urscript"]) == 0
+    out = capsys.readouterr()
+    assert out.err.startswith("warning: movement 3 runs +3.279 mm off the bore axis")
+    assert "ideal parts hit the entry face!" in out.out
+    ex = build_export(ActionParams(1.2, 12.0, 0.0))
+    assert to_json_data(ex)["ideal_path"]["ideal_parts_enter_bore"] is False
 
 
 def test_export_uses_the_given_cell(tmp_path):
