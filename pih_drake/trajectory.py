@@ -39,6 +39,7 @@ from typing import Literal
 
 import numpy as np
 
+from pih_drake import kinematics as K
 from pih_drake.config import ConfigError, from_dict, load_yaml
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
@@ -603,6 +604,13 @@ class JointPath:
         yield self.times
         yield self.q
 
+    @property
+    def qd(self) -> np.ndarray:
+        """(N, 6) joint velocities (rad/s), second-order finite differences of ``q``."""
+        if len(self.times) < 2:
+            return np.zeros_like(self.q)
+        return np.gradient(self.q, self.times, axis=0)
+
 
 def _seg_name(path: InsertionPath | None, t: float) -> str:
     if path is None:
@@ -636,8 +644,6 @@ def follow_branch(
         UnreachableError: a pose has no solution on the branch, or a joint position or
             velocity limit is broken (one line, with the time and joint).
     """
-    from pih_drake import kinematics as K
-
     kin = kin or K.default_ur5()
     times = np.asarray(times, dtype=float)
     if q_seed is not None:

@@ -14,6 +14,7 @@ from pih_drake.trajectory import (
     PathGeometry,
     PlanningError,
     flange_poses,
+    follow_branch,
     joint_path,
     load_motion,
     plan_insertion,
@@ -322,6 +323,36 @@ def test_every_paper_grid_point_is_reachable_on_the_default_branch():
         branches.add(jp.branch)
     assert branches == {0}
     assert np.all(qd_max < 0.75 * kin.velocity)
+
+
+def test_a_path_through_the_wrist_singularity_is_refused():
+    # q5 crosses 0: on a fixed branch q4 and q6 jump by pi there, which the speed check sees.
+    t = np.arange(0, 0.4, 1 / 125)
+    q = np.array([2.7, -1.8, 2.2, -0.3, -0.2, 1.4]) + np.outer(t, [0, 0, 0, 0, 1.0, 0])
+    X_BF = fk(q)
+    with pytest.raises(UnreachableError, match=r"joint \d speed .* exceeds its limit") as e:
+        follow_branch(t, X_BF, q_seed=q[0])
+    assert "\n" not in str(e.value)
+    # Away from it the same branch reproduces the configuration exactly.
+    qq, b, _ = follow_branch(t[:20], X_BF[:20], q_seed=q[0])
+    np.testing.assert_allclose(qq, q[:20], atol=1e-9)
+
+
+def test_joint_velocities_match_the_path_twist():
+    sc = load_scenario()
+    path = plan_insertion(ActionParams(0.5, 20.0, 30.0), sc)
+    jp = joint_path(path, sc, rate_hz=500)
+    # The TCP velocity from FK of (q + qd dt) matches the path's finite difference.
+    dt = 1e-6
+    p1 = (fk(jp.q + jp.qd * dt) @ sc.X_FT)[:, :3, 3]
+    p0 = jp.X_BT[:, :3, 3]
+    v_fk = (p1 - p0) / dt
+    t = jp.times
+    X_b = tcp_poses(path.poses_at(t + 1e-6), sc.X_BH, sc.X_TP)[:, :3, 3]
+    X_a = tcp_poses(path.poses_at(t - 1e-6), sc.X_BH, sc.X_TP)[:, :3, 3]
+    v_path = (X_b - X_a) / 2e-6
+    inner = (t > 0.01) & (t < path.duration - 0.01)
+    assert np.abs(v_fk - v_path)[inner].max() < 2e-3  # m/s; central differences at 500 Hz
 
 
 def _far_cell() -> Scenario:
