@@ -296,6 +296,16 @@ class InsertionPath:
         return [(n, float(st[i]), float(st[i + 1])) for i, n in enumerate(SEGMENT_NAMES)]
 
     @property
+    def leading_point(self) -> np.ndarray:
+        """The end-rim point that first touches the entry-face plane (in H, at first touch)."""
+        return leading_rim_point(self.c_touch, self.theta_rad, self.geometry.pipe_radius_m)
+
+    @property
+    def touches_face(self) -> bool:
+        """Whether the leading point lands on the fitting's face (not over the bore opening)."""
+        return bool(np.hypot(*self.leading_point[:2]) > self.geometry.bore_radius_m)
+
+    @property
     def final_offset_m(self) -> float:
         """x_H offset of the pipe axis from the bore axis during movement 3 (ideal parts)."""
         return float(self.c_aligned[0])

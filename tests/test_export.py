@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,7 +92,11 @@ def test_cli_writes_a_json_file(tmp_path):
     out = tmp_path / "ins.json"
     cmd = [sys.executable, "-m", "pih_drake.export", "--x", "1.2", "--theta", "12", "--phi", "0"]
     r = subprocess.run(
-        cmd + ["--format", "json", "--out", str(out)], capture_output=True, text=True, timeout=60
+        cmd + ["--format", "json", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).resolve().parents[1],
     )
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())

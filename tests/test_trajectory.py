@@ -1,6 +1,7 @@
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,6 +71,8 @@ def test_first_touch_puts_the_end_face_centre_at_x_and_the_leading_rim_on_the_en
     assert rim[k, 2] == pytest.approx(0.0, abs=1e-9)
     if p.theta_deg > 0.5:
         assert rim[k, 0] > X[0, 3]  # theta > 0: the upper edge of the end face leads
+        np.testing.assert_allclose(path.leading_point, rim[k], atol=2e-8)
+    assert path.touches_face == (path.leading_point[0] > 0.0064)
 
 
 @pytest.mark.parametrize("p", _random_params(60, seed=1), ids=lambda p: f"{p.theta_deg:.1f}")
@@ -271,7 +274,8 @@ def test_trajectory_module_does_not_import_pydrake():
         "joint_path(plan_insertion(ActionParams(1, 10, 0))); "
         "assert 'pydrake' not in sys.modules, 'pydrake imported'"
     )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60, cwd=root)
 
 
 # --- mapping to the robot --------------------------------------------------------------------
