@@ -61,6 +61,8 @@ def test_selected_bandwidth_beats_half_and_double_on_held_out_error():
         rep.update(idx, out)
         return np.mean((rep.estimate()[0] - truth) ** 2)
 
+    # ASE over the grid = the expected squared error on a fresh uniformly drawn held-out
+    # sample minus the constant mean p (1 - p): the noise-free held-out error
     e = ase(h)
     assert e < ase(0.5 * h) and e < ase(2.0 * h)
     # the CV value itself is minimal against the same perturbations

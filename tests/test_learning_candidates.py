@@ -70,6 +70,10 @@ def test_resampling_reports_binomial_mean_and_intervals_reproducibly():
         assert r.wilson_low <= r.mean <= r.wilson_high
         assert r.half_width == pytest.approx(1.96 * np.sqrt(r.mean * (1 - r.mean) / 400))
     assert set(rows[0].seeds).isdisjoint(rows[1].seeds)
+    d = rows[1].as_dict()
+    assert (
+        d["theta_deg"] == pytest.approx(20.4545, abs=1e-3) and d["successes"] == rows[1].successes
+    )
     again = resample(g, [straight, tilted], sim.simulate, n=400, seed=11)
     assert [r.successes for r in again] == [r.successes for r in rows]
 

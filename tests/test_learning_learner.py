@@ -129,7 +129,11 @@ def _drive(learner, sim_points, surrogate, start, iters):
     return asked
 
 
-@pytest.mark.parametrize("rep", [KDERepresentation, WilsonRepresentation])
+@pytest.mark.parametrize(
+    "rep",
+    [KDERepresentation, WilsonRepresentation, lambda: KDERepresentation(interval="wilson")],
+    ids=["kde", "wilson", "kde-wilson-interval"],
+)
 def test_seeded_runs_are_identical_and_save_load_continues_identically(rep, tmp_path):
     g = ParameterGrid.paper()
     s = SurrogateSimulator()
@@ -139,7 +143,7 @@ def test_seeded_runs_are_identical_and_save_load_continues_identically(rep, tmp_
     assert _drive(a, pts, s, 0, 150) == _drive(b, pts, s, 0, 150)
     path = a.save(tmp_path / "state.npz")
     c = EliminationLearner.load(path)
-    assert type(c.representation) is rep
+    assert c.representation.config() == a.representation.config()
     np.testing.assert_array_equal(c.estimate()[0], a.estimate()[0])
     assert _drive(a, pts, s, 150, 150) == _drive(c, pts, s, 150, 150)
     np.testing.assert_array_equal(a.estimate()[1], c.estimate()[1])
@@ -164,9 +168,11 @@ def test_naive_sampling_visits_every_point_once_per_sweep():
     ns.tell(first, [True] * 7)
     second = ns.ask(7)
     assert sorted(first) == list(range(7)) and sorted(second.tolist()) == list(range(7))
+    ns.tell([3], [True])
+    assert ns.best(k=1, separation=0).tolist() == [3]  # most evidence among the ties
     mean, hw = ns.estimate()
     assert np.all(mean == 1.0) and np.all(hw == 0.0)
-    assert ns.history.n_candidates.tolist() == [7] * 7
+    assert ns.history.n_candidates.tolist() == [7] * 8
 
 
 def test_figure4_metrics_report_first_crossings():

@@ -89,6 +89,19 @@ class ResampleResult:
     wilson_high: float
     seeds: tuple[int, ...]
 
+    def as_dict(self) -> dict:
+        """JSON-able row (seeds left out)."""
+        return {
+            "index": self.index,
+            **self.params.as_dict(),
+            "n": self.n,
+            "successes": self.successes,
+            "mean": self.mean,
+            "half_width": self.half_width,
+            "wilson_low": self.wilson_low,
+            "wilson_high": self.wilson_high,
+        }
+
 
 def _success(result: Any) -> bool:
     """Accept a bool or an object with ``.success`` (e.g. the sim's EpisodeResult)."""

@@ -12,6 +12,7 @@ import numpy as np
 
 from pih_drake.learning.base import Z_95, Representation
 from pih_drake.learning.binomial import normal_approx_interval
+from pih_drake.learning.candidates import separated_best
 from pih_drake.learning.history import History
 from pih_drake.learning.learner import consideration_mask, make_rng
 from pih_drake.params import ParameterError, ParameterGrid
@@ -91,6 +92,13 @@ class NaiveSampling:
 
     def candidates(self) -> np.ndarray:
         return np.flatnonzero(self._consideration())
+
+    def best(self, k: int = 10, separation: int = 2) -> np.ndarray:
+        """Top-k points by binomial mean with the learner's separation rule."""
+        mean, hw = self.estimate()
+        return separated_best(
+            self.grid, mean, hw, k=k, separation=separation, support=self.representation.n
+        )
 
     @property
     def history(self) -> History:
