@@ -215,6 +215,29 @@ def plot_figure4(histories, path):
     print(f"   Figure 4 written to {path}")
 
 
+def bench_batched(seeds, budget=3000, workers=(4, 8)):
+    """KDE learner driven by ask(n)/tell(arrays), as n parallel workers would."""
+    g = ParameterGrid.paper()
+    pts = full_points(g)
+    truth = SUR.true_probability_on_grid(g)
+    print("== KDE with n parallel workers (ask(n), tell arrays); budget", budget)
+    for n in workers:
+        for seed in seeds:
+            learner = EliminationLearner(g, KDERepresentation(), rng=seed)
+            uv = SUR.sample_perturbation(np.random.default_rng(1000 + seed), budget + n)
+            it = 0
+            while it < budget:
+                idx = learner.ask(n)
+                learner.tell(idx, SUR.success(pts[idx], uv[it : it + n, 0], uv[it : it + n, 1]))
+                it += n
+            m = figure4_metrics(learner.history)
+            print(
+                f"   n = {n:2d} seed {seed}  80%: {fmt(m['to_80'], budget):>6s}"
+                f"  90%: {fmt(m['to_90'], budget):>6s}  <2000: {fmt(m['to_lt_2000'], budget):>6s}"
+                f"  best10 true min {truth[learner.best(10)].min():.3f}"
+            )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one seed, smaller budgets")
@@ -225,8 +248,10 @@ def main():
     bench_cv()
     if args.quick:
         bench_comparison([0], 3000, 20000, 8050, plot=args.plot)
+        bench_batched([0])
     else:
         bench_comparison([0, 1, 2], 3000, 20000, 20000, plot=args.plot)
+        bench_batched([0, 1, 2])
 
 
 if __name__ == "__main__":
