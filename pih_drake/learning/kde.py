@@ -133,9 +133,10 @@ def kde_interval(
         z: normal quantile.
         min_support: below this ``E`` a point counts as unexplored (0.5 +- max_half_width).
         max_half_width: cap of the half-width.
-        interval: ``"paper"``: eq. 6 and eq. 8 with the density. ``"wilson"``: the Wilson
-            score interval (eqs. 3, 4) of the eq. 6 estimate at the effective sample size
-            ``2^(D/2) E`` of eq. 8 (no zero widths where all nearby outcomes agree; an
+        interval: ``"paper"``: eq. 6 and eq. 8 with the density. ``"wilson"``: Wilson's
+            mean and interval (eqs. 3, 4) with the eq. 6 estimate as the observed rate and
+            the effective sample size ``2^(D/2) E`` of eq. 8 as n, so the mean is pulled
+            towards 0.5 where support is thin (no zero widths where all nearby outcomes agree; an
             unexplored point gets Wilson's own limit 0.5 +- 0.5; ``min_support`` and
             ``max_half_width`` are not used).
     """
