@@ -36,7 +36,7 @@ directives:
     parent: world
     child: feeder::feeder
     X_PC:
-      translation: [0.55, 0.0, 0.20]
+      translation: [0.65, 0.0, 0.20]
       rotation: !Rpy {deg: [0.0, -90.0, 0.0]}
 - add_model:
     name: fitting

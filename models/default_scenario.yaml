@@ -17,7 +17,7 @@ fitting:
 poses:
   X_WB: {translation: [0.0, 0.0, 0.0], rpy_deg: [0.0, 0.0, 0.0]}
   # Bore axis horizontal, pointing back at the robot (z_H = -x_W), x_H = world up.
-  X_WH: {translation: [0.55, 0.0, 0.20], rpy_deg: [0.0, -90.0, 0.0]}
+  X_WH: {translation: [0.65, 0.0, 0.20], rpy_deg: [0.0, -90.0, 0.0]}
   # TCP = centre of the closed 2F-85 pads, 150 mm from the flange.
   X_FT: {translation: [0.0, 0.0, 0.15], rpy_deg: [0.0, 0.0, 0.0]}
   # Pipe along the TCP z axis, end face 70 mm past the TCP; x_P = y_T so that with the

@@ -384,53 +384,95 @@ def nominal_configuration(
 
     With ``standoff_m`` > 0 the end-face centre is that far out of the bore along +z_H.
 
-    Solved with Drake's InverseKinematics on the built plant from ``models.home_q_deg``: the
-    end-face centre P at the origin of H and R_HP = diag(1, -1, -1) (z_P = -z_H, x_P = x_H).
+    Solved with Drake's InverseKinematics on the built plant from ``models.home_q_deg``
+    (:func:`solve_pipe_pose`): the end-face centre P at the origin of H and
+    R_HP = diag(1, -1, -1) (z_P = -z_H, x_P = x_H, as the trajectory's aligned pose).
+    """
+    R_HP = RotationMatrix(np.diag([1.0, -1.0, -1.0]))
+    X_HP = RigidTransform(R_HP, [0.0, 0.0, standoff_m])
+    return solve_pipe_pose(cell, X_HP, np.radians(cell.scenario.models.home_q_deg), plant_context)
+
+
+def solve_pipe_pose(
+    cell: Cell,
+    X_HP: np.ndarray | RigidTransform,
+    q_guess: np.ndarray,
+    plant_context: Context | None = None,
+) -> np.ndarray:
+    """Arm angles (rad) that put the pipe end-face frame P at ``X_HP`` in H (fitting at rest).
+
+    Drake's InverseKinematics (SNOPT) from ``q_guess`` with a cost pulling towards it (so the
+    solution stays on the guess's branch), then Newton steps on the 6-D pose error so the
+    result is exact to ~1e-12 (the optimiser stops at ~1e-6).
 
     Raises:
-        RuntimeError: if the solver fails.
+        RuntimeError: if no solution is found.
     """
     from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.multibody.tree import JacobianWrtVariable
     from pydrake.solvers import Solve
 
     plant = cell.plant
+    X_HP = X_HP if isinstance(X_HP, RigidTransform) else RigidTransform(np.asarray(X_HP))
     ctx = plant_context if plant_context is not None else plant.CreateDefaultContext()
     if plant_context is None:
         prepare_context(cell, ctx)
-    ik = InverseKinematics(plant, ctx)
     P, H = cell.frames["pipe_end"], cell.frames["hole"]
-    p_H = np.array([0.0, 0.0, standoff_m])
-    ik.AddPositionConstraint(P, np.zeros(3), H, p_H, p_H)
-    R_HP = RotationMatrix(np.diag([1.0, -1.0, -1.0]))
-    ik.AddOrientationConstraint(H, R_HP, P, RotationMatrix(), 0.0)
-    q0 = plant.GetPositions(ctx).copy()
-    q_home = np.radians(cell.scenario.models.home_q_deg)
-    plant.SetPositions(ctx, cell.ur5, q_home)
-    q_guess = plant.GetPositions(ctx)
-    prog = ik.get_mutable_prog()
-    prog.AddQuadraticErrorCost(np.eye(len(q_guess)) * 1e-3, q_guess, ik.q())
-    result = Solve(prog, q_guess)
-    plant.SetPositions(ctx, q0)
-    if not result.is_success():
-        raise RuntimeError("nominal_configuration: inverse kinematics failed")
-    plant.SetPositions(ctx, result.GetSolution(ik.q()))
-    q = plant.GetPositions(ctx, cell.ur5).copy()
-    plant.SetPositions(ctx, q0)
-    return q
+    q_saved = plant.GetPositions(ctx).copy()
+    try:
+        ik = InverseKinematics(plant, ctx)
+        p = X_HP.translation()
+        ik.AddPositionConstraint(P, np.zeros(3), H, p, p)
+        ik.AddOrientationConstraint(H, X_HP.rotation(), P, RotationMatrix(), 0.0)
+        plant.SetPositions(ctx, cell.ur5, np.asarray(q_guess, dtype=float))
+        guess = plant.GetPositions(ctx)
+        prog = ik.get_mutable_prog()
+        prog.AddQuadraticErrorCost(np.eye(len(guess)) * 1e-3, guess, ik.q())
+        # Only the arm moves: fingers, grasp offsets and slide keep their context values.
+        arm = {j.position_start() for j in cell.arm_joints}
+        fixed = [i for i in range(len(guess)) if i not in arm]
+        prog.AddBoundingBoxConstraint(guess[fixed], guess[fixed], ik.q()[fixed])
+        result = Solve(prog, guess)
+        if not result.is_success():
+            raise RuntimeError("solve_pipe_pose: inverse kinematics failed")
+        plant.SetPositions(ctx, result.GetSolution(ik.q()))
+        for _ in range(10):  # Newton on the pose error, expressed in H
+            X = P.CalcPose(ctx, H)
+            e_p = p - X.translation()
+            e_r = (X_HP.rotation() @ X.rotation().inverse()).ToAngleAxis()
+            err = np.r_[e_r.axis() * e_r.angle(), e_p]
+            if np.abs(err).max() < 1e-13:
+                break
+            J = plant.CalcJacobianSpatialVelocity(
+                ctx, JacobianWrtVariable.kQDot, P, np.zeros(3), H, H
+            )[:, [j.position_start() for j in cell.arm_joints]]
+            q = plant.GetPositions(ctx, cell.ur5) + np.linalg.lstsq(J, err, rcond=None)[0]
+            plant.SetPositions(ctx, cell.ur5, q)
+        return plant.GetPositions(ctx, cell.ur5).copy()
+    finally:
+        plant.SetPositions(ctx, q_saved)
 
 
 # --- command line ----------------------------------------------------------------------------
 
 
-def write_snapshot(cell: Cell, path: str | Path) -> Path:
-    """Publish the cell at its nominal configuration to its Meshcat and save StaticHtml."""
+#: Snapshot camera (world frame): in front of the cell, left of the bore axis, slightly above.
+SNAPSHOT_CAMERA_M = (0.78, -0.50, 0.42)
+SNAPSHOT_TARGET_M = (0.42, 0.0, 0.24)
+
+
+def write_snapshot(cell: Cell, path: str | Path, standoff_m: float = 0.03) -> Path:
+    """Publish the cell with the pipe ``standoff_m`` in front of the bore, coaxial with it, to
+    the cell's Meshcat and save ``Meshcat.StaticHtml()`` (a self-contained page) to ``path``."""
     if cell.meshcat is None:
         raise ValueError("write_snapshot needs a cell built with a meshcat")
     ctx = cell.create_context()
     pc = cell.plant_context(ctx)
-    set_arm_positions(cell, pc, nominal_configuration(cell, pc))
-    # Pull the pipe back 40 mm along its axis so the bore entry stays visible.
+    set_arm_positions(cell, pc, nominal_configuration(cell, pc, standoff_m))
     cell.diagram.ForcedPublish(ctx)
+    cell.meshcat.SetProperty("/Grid", "visible", False)
+    cell.meshcat.SetProperty("/Axes", "visible", False)
+    cell.meshcat.SetCameraPose(np.array(SNAPSHOT_CAMERA_M), np.array(SNAPSHOT_TARGET_M))
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(cell.meshcat.StaticHtml())

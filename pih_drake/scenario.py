@@ -253,7 +253,7 @@ class CellPoses:
     """Where things are. All poses are those of the frames listed in the module docstring."""
 
     X_WB: Pose = Pose()  # UR5 base in world
-    X_WH: Pose = Pose((0.55, 0.0, 0.20), (0.0, -90.0, 0.0))  # hole at rest in world
+    X_WH: Pose = Pose((0.65, 0.0, 0.20), (0.0, -90.0, 0.0))  # hole at rest in world
     X_FT: Pose = Pose((0.0, 0.0, 0.15))  # TCP in flange
     X_TP: Pose = Pose((0.0, 0.0, 0.07), (0.0, 0.0, 90.0))  # pipe end face in TCP (nominal grasp)
     table_top_z_m: float = 0.0  # height of the table top in W (the feeder stands on it)

@@ -1,0 +1,492 @@
+"""The robot cell in Drake: models, frames, kinematics, fitting slide, control, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from pydrake.geometry import Cylinder, Mesh
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, PrismaticJoint, RevoluteJoint
+from pydrake.solvers import Solve
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
+
+from pih_drake.cell import (
+    add_cell,
+    build_cell,
+    frame_pose,
+    nominal_configuration,
+    prepare_context,
+    set_arm_positions,
+    set_grasp_offset,
+    solve_pipe_pose,
+)
+from pih_drake.cell_models import part_model_texts
+from pih_drake.config import ConfigError
+from pih_drake.scenario import MODELS_DIR, load_scenario
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return build_cell()
+
+
+@pytest.fixture()
+def ctx(cell):
+    return cell.create_context()
+
+
+def dh_fk(q):
+    """Standard-DH forward kinematics B -> F of models/ur5_dh.yaml (independent of the URDF)."""
+    dh = yaml.safe_load((MODELS_DIR / "ur5_dh.yaml").read_text())["dh"]
+    T = np.eye(4)
+    for qi, d, a, al in zip(q, dh["d_m"], dh["a_m"], dh["alpha_rad"]):
+        ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(al), np.sin(al)
+        T = T @ np.array(
+            [
+                [ct, -st * ca, st * sa, a * ct],
+                [st, ct * ca, -ct * sa, a * st],
+                [0, sa, ca, d],
+                [0, 0, 0, 1],
+            ]
+        )
+    return T
+
+
+# --- models ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["ur5.urdf", "robotiq_2f85.sdf", "pipe.sdf", "brass_fitting.sdf", "feeder.sdf", "table.sdf"],
+)
+def test_model_file_parses_strictly_without_warnings(name):
+    plant = MultibodyPlant(0.001)
+    parser = Parser(plant)
+    parser.SetStrictParsing()  # any parser warning raises
+    (model,) = parser.AddModels(str(MODELS_DIR / name))
+    assert plant.num_bodies() > 1
+    assert plant.GetModelInstanceName(model)
+
+
+def test_committed_part_models_are_generated_from_the_default_scenario():
+    for name, text in part_model_texts(load_scenario()).items():
+        assert (MODELS_DIR / name).read_text() == text, f"regenerate models/{name}"
+
+
+def test_directives_poses_agree_with_default_scenario():
+    s = load_scenario()
+    d = yaml.safe_load((MODELS_DIR / "cell.dmd.yaml").read_text().replace("!Rpy", ""))
+    welds = {
+        (w["add_weld"]["parent"], w["add_weld"]["child"]): w["add_weld"]
+        for w in d["directives"]
+        if "add_weld" in w
+    }
+    for key, pose in [
+        (("world", "ur5::base_link"), s.poses.X_WB),
+        (("world", "feeder::feeder"), s.poses.X_WH),
+    ]:
+        X = welds[key]["X_PC"]
+        np.testing.assert_allclose(X["translation"], pose.translation)
+        np.testing.assert_allclose(X["rotation"]["deg"], pose.rpy_deg)
+
+
+def test_bore_mesh_is_closed_with_outward_normals_and_polygon_volume():
+    s = load_scenario()
+    v = np.array(
+        [
+            [float(x) for x in ln.split()[1:]]
+            for ln in (MODELS_DIR / "brass_fitting.obj").read_text().splitlines()
+            if ln.startswith("v ")
+        ]
+    )
+    t = np.array(
+        [
+            [int(x) - 1 for x in ln.split()[1:]]
+            for ln in (MODELS_DIR / "brass_fitting.obj").read_text().splitlines()
+            if ln.startswith("f ")
+        ]
+    )
+    edges = {}
+    for a, b, c in t:
+        for e in ((a, b), (b, c), (c, a)):
+            edges[e] = edges.get(e, 0) + 1
+    assert all(
+        n == 1 and (e[1], e[0]) in edges for e, n in edges.items()
+    )  # closed, manifold, consistent
+    P = v[t]
+    volume = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2])).sum() / 6  # > 0: outward
+    f = s.fitting
+    n = f.bore_sides
+    a = f.outer_across_flats_m / 2
+    hexagon = 2 * np.sqrt(3) * a * a * (f.bore_depth_m + f.floor_m)
+    bore = n * f.bore_radius_m**2 * np.tan(np.pi / n) * f.bore_depth_m  # polygon with flats at r
+    assert volume == pytest.approx(hexagon - bore, rel=1e-9)
+
+
+# --- the built plant -------------------------------------------------------------------------
+
+
+def test_degrees_of_freedom_are_arm_gripper_slide_and_locked_grasp_offsets(cell):
+    plant = cell.plant
+    kinds = {}
+    for i in plant.GetJointIndices():
+        j = plant.get_joint(i)
+        if j.num_velocities() > 0:
+            kinds.setdefault(plant.GetModelInstanceName(j.model_instance()), []).append(type(j))
+    assert kinds["ur5"] == [RevoluteJoint] * 6
+    assert kinds["gripper"] == [PrismaticJoint] * 2  # the two fingers
+    assert kinds["fitting"] == [PrismaticJoint]  # the slide
+    assert kinds["pipe"] == [PrismaticJoint] * 2  # grasp offsets
+    assert set(kinds) == {"ur5", "gripper", "fitting", "pipe"}
+    assert plant.num_positions() == plant.num_velocities() == 11
+    assert plant.num_actuators() == 6 and plant.num_actuated_dofs(cell.ur5) == 6
+    assert plant.time_step() > 0 and plant.get_discrete_contact_approximation().name == "kSap"
+    c = cell.plant_context(cell.create_context())
+    locked = [j.name() for j in cell.finger_joints + cell.grasp_joints if j.is_locked(c)]
+    assert len(locked) == 4 and not cell.slide.is_locked(c)
+
+
+def test_ur5_forward_kinematics_equals_dh_at_100_random_configurations(cell, ctx):
+    pc = cell.plant_context(ctx)
+    rng = np.random.default_rng(0)
+    B, F = cell.frames["base"], cell.frames["flange"]
+    worst_p = worst_r = 0.0
+    for _ in range(100):
+        q = rng.uniform(-2 * np.pi, 2 * np.pi, 6)
+        set_arm_positions(cell, pc, q)
+        X = F.CalcPose(pc, B).GetAsMatrix4()
+        T = dh_fk(q)
+        worst_p = max(worst_p, np.linalg.norm(X[:3, 3] - T[:3, 3]))
+        worst_r = max(worst_r, RotationMatrix(X[:3, :3].T @ T[:3, :3]).ToAngleAxis().angle())
+    assert worst_p < 1e-9 and worst_r < 1e-9
+
+
+def test_urdf_limits_match_ur5_dh_yaml(cell):
+    lim = yaml.safe_load((MODELS_DIR / "ur5_dh.yaml").read_text())["limits"]
+    for i, j in enumerate(cell.arm_joints):
+        assert j.position_lower_limits()[0] == lim["position_lower_rad"][i]
+        assert j.position_upper_limits()[0] == lim["position_upper_rad"][i]
+        assert j.velocity_upper_limits()[0] == lim["velocity_rad_s"][i]
+    efforts = [
+        cell.plant.get_joint_actuator(a).effort_limit()
+        for a in cell.plant.GetJointActuatorIndices(cell.ur5)
+    ]
+    assert efforts == lim["effort_Nm"]
+
+
+def test_named_frames_at_rest_match_scenario_poses(cell, ctx):
+    s = cell.scenario
+    pc = cell.plant_context(ctx)
+    set_arm_positions(cell, pc, np.radians([10, -70, 80, -30, 40, 20]))
+    checks = [
+        (frame_pose(cell, pc, "base"), s.poses.X_WB.matrix()),
+        (frame_pose(cell, pc, "hole"), s.poses.X_WH.matrix()),
+        (frame_pose(cell, pc, "tcp", "flange"), s.X_FT),
+        (frame_pose(cell, pc, "pipe_end", "tcp"), s.X_TP),
+        (
+            frame_pose(cell, pc, "tcp", "flange"),
+            cell.plant.GetFrameByName("pad_centre")
+            .CalcPose(pc, cell.frames["flange"])
+            .GetAsMatrix4(),
+        ),
+    ]
+    for X, expected in checks:
+        np.testing.assert_allclose(X, expected, atol=1e-9)
+
+
+def test_grasp_offset_moves_the_pipe_along_its_own_axes_without_rebuilding(cell, ctx):
+    pc = cell.plant_context(ctx)
+    set_grasp_offset(cell, pc, 0.0004, -0.0003)
+    X = frame_pose(cell, pc, "pipe_end", "grasp_nominal")
+    np.testing.assert_allclose(X[:3, 3], [0.0004, -0.0003, 0.0], atol=1e-12)
+    np.testing.assert_allclose(X[:3, :3], np.eye(3), atol=1e-12)
+    assert all(j.is_locked(pc) for j in cell.grasp_joints)
+    with pytest.raises(ValueError, match="pipe_grasp_x"):
+        set_grasp_offset(cell, pc, 0.01, 0.0)
+
+
+def test_grasp_offset_stays_locked_during_simulation(cell, ctx):
+    pc = cell.plant_context(ctx)
+    set_arm_positions(cell, pc, nominal_configuration(cell, pc, standoff_m=0.05))
+    set_grasp_offset(cell, pc, 0.00035, 0.0002)
+    Simulator(cell.diagram, ctx).AdvanceTo(0.1)
+    np.testing.assert_allclose(
+        [j.get_translation(pc) for j in cell.grasp_joints], [0.00035, 0.0002], atol=1e-12
+    )
+
+
+def test_part_sizes_read_back_from_the_built_plant_equal_the_scenario(cell):
+    s = cell.scenario
+    plant, inspector = cell.plant, cell.scene_graph.model_inspector()
+    (pipe_geom,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("pipe"))
+    cyl = inspector.GetShape(pipe_geom)
+    assert isinstance(cyl, Cylinder)
+    assert cyl.radius() == s.pipe.radius_m and cyl.length() == s.pipe.length_m
+    props = inspector.GetProximityProperties(pipe_geom)
+    assert (
+        props.GetProperty("hydroelastic", "hydroelastic_modulus")
+        == s.contact.pipe.hydroelastic_modulus_Pa
+    )
+    (bore_geom,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("fitting"))
+    mesh = inspector.GetShape(bore_geom)
+    assert isinstance(mesh, Mesh)
+    bore_props = inspector.GetProximityProperties(bore_geom)
+    assert bore_props.HasProperty("hydroelastic", "compliance_type")  # rigid hydroelastic
+    assert not bore_props.HasProperty("hydroelastic", "hydroelastic_modulus")
+    assert props.HasProperty("hydroelastic", "compliance_type")
+    # Narrowest bore section: the flats of the bore polygon (vertices inside the hexagon's ring).
+    v = np.array(
+        [
+            [float(x) for x in ln.split()[1:]]
+            for ln in open(mesh.source().path())
+            if ln.startswith("v ")
+        ]
+    )
+    r = np.hypot(v[:, 0], v[:, 1])
+    inner = v[
+        (r > 1e-9)
+        & (r < s.fitting.outer_across_flats_m / 2)
+        & (v[:, 2] < -s.fitting.chamfer_m - 1e-9)
+    ]
+    flats = np.hypot(inner[:, 0], inner[:, 1]).min() * np.cos(np.pi / s.fitting.bore_sides)
+    assert flats == pytest.approx(s.fitting.bore_radius_m, abs=1e-12)
+    assert flats - cyl.radius() == pytest.approx(s.clearance_m, abs=1e-12)
+
+
+def test_nominal_configuration_puts_pipe_end_face_coaxial_at_the_bore_entry(cell, ctx):
+    pc = cell.plant_context(ctx)
+    q = nominal_configuration(cell, pc)
+    set_arm_positions(cell, pc, q)
+    X_HP = frame_pose(cell, pc, "pipe_end", "hole")
+    np.testing.assert_allclose(X_HP[:3, 3], 0.0, atol=1e-6)
+    # Coaxial: the pipe axis (-z_P) is the bore axis; points 20 mm down the pipe stay on it.
+    for depth in (0.0, 0.01, 0.02):
+        p = X_HP[:3, :3] @ [0, 0, depth] + X_HP[:3, 3]
+        assert np.hypot(p[0], p[1]) < 1e-6
+    assert X_HP[2, 2] == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_solve_pipe_pose_moves_only_the_arm_and_is_exact_from_a_nearby_guess(cell):
+    pc = cell.plant.CreateDefaultContext()
+    prepare_context(cell, pc)
+    R = RotationMatrix(np.diag([1.0, -1.0, -1.0]))
+    q = nominal_configuration(cell, pc, standoff_m=0.005)
+    for z in (0.004, 0.0, -0.01):  # each from the previous solution, as a path would be
+        X_target = RigidTransform(R, [0.0, 0.0, z])
+        q = solve_pipe_pose(cell, X_target, q, pc)
+        check = cell.plant.CreateDefaultContext()
+        prepare_context(cell, check)
+        set_arm_positions(cell, check, q)
+        np.testing.assert_allclose(
+            frame_pose(cell, check, "pipe_end", "hole"), X_target.GetAsMatrix4(), atol=1e-12
+        )
+
+
+# --- fitting slide ---------------------------------------------------------------------------
+
+
+def _run_slide(cell, ctx, force_N, t_end):
+    pc = cell.plant_context(ctx)
+    tau = np.zeros(cell.plant.num_velocities())
+    tau[cell.slide.velocity_start()] = force_N
+    cell.diagram.GetInputPort("applied_generalized_force").FixValue(ctx, tau)
+    sim = Simulator(cell.diagram, ctx)
+    sim.AdvanceTo(ctx.get_time() + t_end)
+    return cell.slide.get_translation(pc)
+
+
+def test_fitting_rests_at_lower_stop_deflects_as_spring_and_gravity_predict_and_returns(cell, ctx):
+    f = cell.scenario.feeder
+    m = cell.scenario.fitting.mass_kg
+    pc = cell.plant_context(ctx)
+    set_arm_positions(cell, pc, nominal_configuration(cell, pc, standoff_m=0.05))
+    cell.slide.set_translation(pc, 0.003)  # let it drop onto the stop
+    assert abs(_run_slide(cell, ctx, 0.0, 0.5)) < 1e-5
+    force = 4.0
+    expected = (force - m * G - f.spring_preload_N) / f.spring_stiffness_N_m
+    assert 0.2 * f.travel_m < expected < 0.8 * f.travel_m  # inside the travel: a real test
+    assert _run_slide(cell, ctx, force, 1.0) == pytest.approx(expected, rel=0.05)
+    assert abs(_run_slide(cell, ctx, 0.0, 1.0)) < 1e-5
+
+
+# --- arm control -----------------------------------------------------------------------------
+
+
+def test_arm_pd_tracks_insertion_speeds_to_well_under_a_tenth_of_a_millimetre():
+    """A second diagram (add_cell + trajectory source), as an episode runner would build it."""
+    builder = DiagramBuilder()
+    cell = add_cell(builder)
+    plant = cell.plant
+    c0 = plant.CreateDefaultContext()
+    prepare_context(cell, c0)
+    q0 = nominal_configuration(cell, c0, standoff_m=0.08)
+    # Joint sinusoids: the wrist at up to ~45 deg/s, the TCP at up to ~0.2 m/s.
+    amp = np.array([0.03, 0.03, 0.03, 0.25, 0.25, 0.25])
+    w = np.array([1.0, 1.3, 1.1, 2.9, 2.6, 3.1])
+    ts = np.linspace(0.0, 1.5, 301)
+    Q = q0[:, None] + amp[:, None] * np.sin(np.outer(w, ts))
+    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        ts, Q, (amp * w)[:, None], (amp * w * np.cos(w * ts[-1]))[:, None]
+    )
+    src = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
+    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(cell.ur5))
+    log = builder.AddSystem(VectorLogSink(12))
+    builder.Connect(plant.get_state_output_port(cell.ur5), log.get_input_port())
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    prepare_context(cell, pc)
+    set_arm_positions(cell, pc, q0)
+    plant.SetVelocities(pc, cell.ur5, amp * w)
+    Simulator(diagram, ctx).AdvanceTo(1.2)
+    data = log.FindLog(ctx)
+    T = cell.frames["tcp"]
+
+    def tcp(q):
+        plant.SetPositions(c0, cell.ur5, q)
+        return T.CalcPoseInWorld(c0)
+
+    dt = cell.scenario.sim.time_step_s
+    err_now, err_lag, speed = [], [], []
+    for t, x in zip(data.sample_times(), data.data().T):
+        if t < 0.05:
+            continue
+        X = tcp(x[:6])
+        Xd = tcp(traj.value(t).ravel())
+        Xd_prev = tcp(traj.value(t - dt).ravel())
+        err_now.append(np.linalg.norm(X.translation() - Xd.translation()))
+        err_lag.append(np.linalg.norm(X.translation() - Xd_prev.translation()))
+        speed.append(np.linalg.norm(Xd.translation() - Xd_prev.translation()) / dt)
+    assert 0.1 < max(speed) < 0.3  # m/s, the rotation of movement 2 at 45 deg/s is ~0.15
+    assert max(err_now) < max(speed) * dt + 1e-5  # the one-step sampling lag (speed * dt)
+    assert max(err_lag) < 1e-5  # the state at t reaches the desired state sampled at t - dt
+
+
+def test_ur5_reaches_the_parameter_grid_extremes_away_from_singularities(cell):
+    """Touch poses for tilt +-30 deg and x +-6 mm, approach starts 30 mm out along +-45 deg,
+    and 20 mm inserted: all solved by IK, wrist and elbow well away from singular."""
+    plant = cell.plant
+    pc = plant.CreateDefaultContext()
+    prepare_context(cell, pc)
+    qn = nominal_configuration(cell, pc)
+    P, H = cell.frames["pipe_end"], cell.frames["hole"]
+    iv = [j.velocity_start() for j in cell.arm_joints]
+    worst_sv = np.inf
+    for th in np.radians([-30.0, 0.0, 30.0]):
+        R = RotationMatrix.MakeYRotation(th) @ RotationMatrix(np.diag([1.0, -1.0, -1.0]))
+        for p_H in (
+            [0.006, 0, 0],
+            [-0.006, 0, 0],
+            [0.03 * np.sin(np.pi / 4), 0, 0.03 * np.cos(np.pi / 4)],
+            [-0.03 * np.sin(np.pi / 4), 0, 0.03 * np.cos(np.pi / 4)],
+            [0, 0, -0.02],
+        ):
+            ik = InverseKinematics(plant, pc)
+            ik.AddPositionConstraint(P, np.zeros(3), H, p_H, p_H)
+            ik.AddOrientationConstraint(H, R, P, RotationMatrix(), 0.0)
+            plant.SetPositions(pc, cell.ur5, qn)
+            guess = plant.GetPositions(pc)
+            ik.get_mutable_prog().AddQuadraticErrorCost(np.eye(len(guess)), guess, ik.q())
+            result = Solve(ik.get_mutable_prog(), guess)
+            assert result.is_success(), (np.degrees(th), p_H)
+            plant.SetPositions(pc, result.GetSolution(ik.q()))
+            J = plant.CalcJacobianSpatialVelocity(
+                pc,
+                JacobianWrtVariable.kV,
+                cell.frames["flange"],
+                np.zeros(3),
+                plant.world_frame(),
+                plant.world_frame(),
+            )[:, iv]
+            worst_sv = min(worst_sv, np.linalg.svd(J, compute_uv=False).min())
+            q = plant.GetPositions(pc, cell.ur5)
+            assert abs(np.sin(q[4])) > 0.5 and abs(np.sin(q[2])) > 0.3  # wrist, elbow
+    assert worst_sv > 0.05
+
+
+# --- errors ----------------------------------------------------------------------------------
+
+
+def _write(tmp_path, text, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_unknown_key_in_a_cell_section_is_a_one_line_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"contact\.pipe\.modulus is not a known key") as e:
+        load_scenario(_write(tmp_path, "contact: {pipe: {modulus: 1.0e7}}\n"))
+    assert "\n" not in str(e.value)
+
+
+def test_missing_directives_file_is_a_one_line_error(tmp_path):
+    with pytest.raises(
+        ConfigError, match=r"models\.directives: model file not found: .*nope\.dmd\.yaml"
+    ) as e:
+        load_scenario(_write(tmp_path, "models: {directives: nope.dmd.yaml}\n"))
+    assert "\n" not in str(e.value)
+
+
+def test_missing_model_file_in_directives_fails_before_building(tmp_path):
+    text = (
+        (MODELS_DIR / "cell.dmd.yaml").read_text().replace("robotiq_2f85.sdf", "robotiq_2f58.sdf")
+    )
+    dmd = _write(tmp_path, text, "cell.dmd.yaml")
+    s = load_scenario(_write(tmp_path, f"models: {{directives: {dmd}}}\n"))
+    with pytest.raises(
+        ConfigError,
+        match=r"cell\.dmd\.yaml: model file not found: package://pih_drake/robotiq_2f58\.sdf",
+    ) as e:
+        add_cell(DiagramBuilder(), s)
+    assert "\n" not in str(e.value)
+
+
+def test_negative_clearance_is_a_one_line_error(tmp_path):
+    with pytest.raises(
+        ConfigError,
+        match=r"fitting\.bore_radius_m must exceed pipe\.radius_m \(clearance -0\.0002 m\)",
+    ) as e:
+        load_scenario(_write(tmp_path, "pipe: {radius_m: 0.0066}\n"))
+    assert "\n" not in str(e.value)
+
+
+def test_bad_feeder_and_contact_values_name_the_field(tmp_path):
+    with pytest.raises(ConfigError, match=r"feeder\.spring_stiffness_N_m must be > 0"):
+        load_scenario(_write(tmp_path, "feeder: {spring_stiffness_N_m: -5}\n"))
+    with pytest.raises(ConfigError, match=r"contact\.fitting: mu_dynamic must be <= mu_static"):
+        load_scenario(_write(tmp_path, "contact: {fitting: {mu_static: 0.2, mu_dynamic: 0.4}}\n"))
+    with pytest.raises(ConfigError, match=r"contact\.discrete_approximation must be one of"):
+        load_scenario(_write(tmp_path, "contact: {discrete_approximation: tamsi}\n"))
+
+
+def test_changed_clearance_builds_a_cell_with_the_new_bore(tmp_path):
+    """A non-default bore is written to a temporary model directory (no rebuild of models/)."""
+    s = load_scenario(_write(tmp_path, "fitting: {bore_radius_m: 0.0062, chamfer_m: 0.0005}\n"))
+    builder = DiagramBuilder()
+    cell = add_cell(builder, s)
+    (g,) = cell.plant.GetCollisionGeometriesForBody(cell.plant.GetBodyByName("fitting"))
+    mesh = cell.scene_graph.model_inspector().GetShape(g)
+    assert "pih_drake_models_" in str(mesh.source().path())
+    text = open(mesh.source().path()).read()
+    assert (
+        text
+        == part_model_texts(s)["brass_fitting.obj"]
+        != (MODELS_DIR / "brass_fitting.obj").read_text()
+    )
+
+
+def test_dataclass_defaults_equal_the_default_scenario_file():
+    """A section left out of a scenario YAML means the default cell's values."""
+    from pih_drake.config import to_dict
+    from pih_drake.scenario import Scenario
+
+    assert to_dict(Scenario()) == to_dict(load_scenario())
