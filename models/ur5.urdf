@@ -272,7 +272,7 @@
     <joint name="shoulder_pan_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="shoulder_pan_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="100000" d="2000"/>
+      <drake:controller_gains p="1e+06" d="20000"/>
     </actuator>
   </transmission>
   <transmission name="shoulder_lift_trans">
@@ -280,7 +280,7 @@
     <joint name="shoulder_lift_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="shoulder_lift_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="100000" d="2000"/>
+      <drake:controller_gains p="1e+06" d="20000"/>
     </actuator>
   </transmission>
   <transmission name="elbow_trans">
@@ -288,7 +288,7 @@
     <joint name="elbow_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="elbow_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="100000" d="1000"/>
+      <drake:controller_gains p="1e+06" d="10000"/>
     </actuator>
   </transmission>
   <transmission name="wrist_1_trans">
@@ -296,7 +296,7 @@
     <joint name="wrist_1_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="wrist_1_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="20000" d="100"/>
+      <drake:controller_gains p="200000" d="1000"/>
     </actuator>
   </transmission>
   <transmission name="wrist_2_trans">
@@ -304,7 +304,7 @@
     <joint name="wrist_2_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="wrist_2_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="20000" d="100"/>
+      <drake:controller_gains p="200000" d="1000"/>
     </actuator>
   </transmission>
   <transmission name="wrist_3_trans">
@@ -312,7 +312,7 @@
     <joint name="wrist_3_joint"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="wrist_3_motor">
       <mechanicalReduction>1</mechanicalReduction>
-      <drake:controller_gains p="20000" d="100"/>
+      <drake:controller_gains p="200000" d="1000"/>
     </actuator>
   </transmission>
 </robot>
