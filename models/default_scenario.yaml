@@ -33,17 +33,21 @@ gripper:
   grasp_width_m: null     # null: the pipe's diameter
 contact:
   model: hydroelastic_with_fallback
-  discrete_approximation: sap
+  # SAP-family solver with the lagged (Hunt-Crossley) approximation: with a margin, plain
+  # "sap" stops the pipe short of surfaces it should slide past (docs/simulation.md).
+  discrete_approximation: lagged
   pipe:                   # compliant hydroelastic
-    hydroelastic_modulus_Pa: 5.0e+7
-    resolution_hint_m: 0.002
+    hydroelastic_modulus_Pa: 1.0e+11   # ~ Young's modulus of brass: micrometre penetrations
+    resolution_hint_m: 0.001           # ~38-gon section: radius error 0.02 mm << clearance
     hunt_crossley_dissipation_s_m: 5.0
+    margin_m: 1.0e-4                   # >= one step of travel at the path speeds
     mu_static: 0.3
     mu_dynamic: 0.3
   fitting:                # rigid hydroelastic (hydroelastic_modulus_Pa: null)
     hydroelastic_modulus_Pa: null
     resolution_hint_m: null
     hunt_crossley_dissipation_s_m: 5.0
+    margin_m: 1.0e-4
     mu_static: 0.3
     mu_dynamic: 0.3
   point_stiffness_N_m: 1.0e+5

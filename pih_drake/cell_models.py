@@ -51,6 +51,8 @@ def _proximity(c: PartContact, point_stiffness: float) -> str:
         f"<drake:hunt_crossley_dissipation>{_g(c.hunt_crossley_dissipation_s_m)}"
         "</drake:hunt_crossley_dissipation>"
     )
+    if c.margin_m > 0:
+        lines.append(f"<drake:hydroelastic_margin>{_g(c.margin_m)}</drake:hydroelastic_margin>")
     lines.append(
         f"<drake:point_contact_stiffness>{_g(point_stiffness)}</drake:point_contact_stiffness>"
     )

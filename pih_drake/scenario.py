@@ -178,6 +178,9 @@ class PartContact:
     hydroelastic_modulus_Pa: float | None = None
     resolution_hint_m: float | None = None
     hunt_crossley_dissipation_s_m: float = 0.0
+    #: Hydroelastic margin: contact constraints are formed this far before the surfaces
+    #: touch, so a step of fast motion cannot overshoot into a sharp edge (docs/simulation.md).
+    margin_m: float = 0.0
     mu_static: float = 0.3
     mu_dynamic: float = 0.3
 
@@ -187,6 +190,7 @@ class PartContact:
         if self.resolution_hint_m is not None:
             _pos_v("resolution_hint_m", self.resolution_hint_m)
         _nonneg_v("hunt_crossley_dissipation_s_m", self.hunt_crossley_dissipation_s_m)
+        _nonneg_v("margin_m", self.margin_m)
         _nonneg_v("mu_static", self.mu_static)
         _nonneg_v("mu_dynamic", self.mu_dynamic)
         if self.mu_dynamic > self.mu_static:
@@ -200,11 +204,14 @@ class ContactConfig:
     model: Literal["hydroelastic_with_fallback", "hydroelastic", "point"] = (
         "hydroelastic_with_fallback"
     )
-    discrete_approximation: Literal["sap", "lagged", "similar"] = "sap"
+    discrete_approximation: Literal["sap", "lagged", "similar"] = "lagged"
     pipe: PartContact = PartContact(
-        hydroelastic_modulus_Pa=5.0e7, resolution_hint_m=0.002, hunt_crossley_dissipation_s_m=5.0
+        hydroelastic_modulus_Pa=1.0e11,
+        resolution_hint_m=0.001,
+        hunt_crossley_dissipation_s_m=5.0,
+        margin_m=1.0e-4,
     )
-    fitting: PartContact = PartContact(hunt_crossley_dissipation_s_m=5.0)
+    fitting: PartContact = PartContact(hunt_crossley_dissipation_s_m=5.0, margin_m=1.0e-4)
     #: Point contact (fingers and gripper against the fitting, fallback).
     point_stiffness_N_m: float = 1.0e5
 

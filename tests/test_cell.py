@@ -149,7 +149,10 @@ def test_degrees_of_freedom_are_arm_gripper_slide_and_locked_grasp_offsets(cell)
     assert set(kinds) == {"ur5", "gripper", "fitting", "pipe"}
     assert plant.num_positions() == plant.num_velocities() == 11
     assert plant.num_actuators() == 6 and plant.num_actuated_dofs(cell.ur5) == 6
-    assert plant.time_step() > 0 and plant.get_discrete_contact_approximation().name == "kSap"
+    assert plant.time_step() > 0 and (
+        plant.get_discrete_contact_approximation().name
+        == "k" + cell.scenario.contact.discrete_approximation.capitalize()
+    )
     c = cell.plant_context(cell.create_context())
     locked = [j.name() for j in cell.finger_joints + cell.grasp_joints if j.is_locked(c)]
     assert len(locked) == 4 and not cell.slide.is_locked(c)
