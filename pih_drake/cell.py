@@ -202,6 +202,7 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
 
     # TCP in the flange, nominal pipe grasp in the TCP.
     flange = plant.GetFrameByName("tool0", inst["ur5"])
+    plant.AddFrame(FixedOffsetFrame("flange", flange, RigidTransform(), inst["ur5"]))  # alias
     tcp = plant.AddFrame(FixedOffsetFrame("tcp", flange, _pose(s.poses.X_FT), inst["gripper"]))
     grasp = plant.AddFrame(
         FixedOffsetFrame("grasp_nominal", tcp, _pose(s.poses.X_TP), inst["gripper"])

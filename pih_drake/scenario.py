@@ -268,7 +268,13 @@ class CellPoses:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A whole cell. Fields are extended by the cell builder; keep these names stable."""
+    """A whole cell. Keep these names stable (planner, runner and studies read them).
+
+    Sections: ``pipe``, ``fitting`` (part geometry and masses), ``poses`` (frame placement),
+    ``feeder`` (the fitting's spring-loaded slide), ``gripper`` (grasp width), ``contact``
+    (hydroelastic model and per-part properties), ``sim`` (time step, gravity compensation),
+    ``models`` (directives file, nominal IK guess). docs/cell.md explains every number.
+    """
 
     pipe: PipeConfig = field(default_factory=PipeConfig)
     fitting: FittingConfig = field(default_factory=FittingConfig)

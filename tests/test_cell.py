@@ -194,6 +194,10 @@ def test_named_frames_at_rest_match_scenario_poses(cell, ctx):
         (frame_pose(cell, pc, "base"), s.poses.X_WB.matrix()),
         (frame_pose(cell, pc, "hole"), s.poses.X_WH.matrix()),
         (frame_pose(cell, pc, "tcp", "flange"), s.X_FT),
+        (
+            cell.plant.GetFrameByName("flange").CalcPose(pc, cell.frames["flange"]).GetAsMatrix4(),
+            np.eye(4),
+        ),
         (frame_pose(cell, pc, "pipe_end", "tcp"), s.X_TP),
         (
             frame_pose(cell, pc, "tcp", "flange"),

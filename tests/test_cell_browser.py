@@ -43,8 +43,9 @@ _COUNT_MESHES = """(parts) => {
 
 def write_snapshot_html(out: Path) -> Path:
     """Run the documented command in a fresh process (a cell per process)."""
-    cmd = [sys.executable, "-m", "pih_drake.cell", "--snapshot", str(out)]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    cmd = [sys.executable, "-m", "pih_drake.cell", "--snapshot", str(Path(out).resolve())]
+    root = Path(__file__).resolve().parent.parent
+    subprocess.run(cmd, check=True, capture_output=True, timeout=120, cwd=root)
     return out
 
 
