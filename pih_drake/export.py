@@ -72,9 +72,12 @@ class InsertionExport:
 
     @property
     def ideal_parts_enter_bore(self) -> bool:
-        """Whether the ideal pipe fits the bore at rest in movement 3 (|x + y sin theta| <=
-        clearance). Otherwise the path relies on the fitting's upward compliance, or jams."""
-        return abs(self.path.final_offset_m) <= self.scenario.clearance_m
+        """Whether the ideal pipe gets into the bore: its tip goes in at first touch (it does
+        not land on the entry face) and movement 3 runs no lower than the clearance allows
+        (the fitting can slide up to meet a pipe above its axis, never down)."""
+        return (not self.path.touches_face) and (
+            self.path.final_offset_m >= -self.scenario.clearance_m
+        )
 
     @property
     def q(self) -> np.ndarray:

@@ -16,11 +16,22 @@ Geometry (all in the hole frame H of ../shared/DESIGN.md; docs/trajectory.md has
   above and in front of the fitting, down towards it. phi = theta moves along the pipe axis.
 * x: x_H coordinate of the end-face centre at first touch (positive = above the bore axis).
 * y: the rotation point is on the pipe axis, y behind the end face: ``c - y z_P``.
-* First touch (ideal parts): the lowest point of the pipe, i.e. the point of the end rim
-  nearest the fitting, lies on the entry-face plane z_H = 0 and no part of the pipe is at
-  z_H < 0. That point is ``c + R (cos theta, 0, -sin theta)``, so ``c_z = R sin theta``.
+* First touch (ideal parts): the pose where the ideal pipe, at tilt theta with its end-face
+  centre at x_H = x, moved along the bore axis (-z_H), first touches the ideal fitting: its
+  entry face (leading rim point on the plane z_H = 0), the bore's entry edge (against the
+  end face, or against the pipe's upper side with the tip already inside the bore), or the
+  bore's bottom (``pih_drake.section.first_touch_z``, closed form). No part of the ideal pipe
+  is inside the fitting's material there. A pipe that slides in freely stops at the
+  commanded depth. With the tip inside the bore, movement 2 then presses the pipe's upper
+  side up against the bore: that is where the fitting's compliance works (the paper's
+  "compliance is utilised under the circular movement").
+* Movement 1 arrives at that pose along phi; it starts with the leading rim point
+  ``approach_distance_m`` in front of the entry-face plane. For phi > theta with the tip
+  inside the bore, the ideal approach line crosses the bore's upper edge
+  (``InsertionPath.approach_clear`` is False): the pipe strikes the edge on the way.
 * End of movement 3: z_P = -z_H, end-face centre at the commanded depth inside the bore,
-  ``c_z = -insertion_depth_m``, at the x_H offset ``x + y sin theta`` left by movement 2.
+  ``c_z = -insertion_depth_m`` (or deeper, if movements 1-2 already went deeper), at the
+  x_H offset ``x + y sin theta`` left by movement 2.
 
 Timing: each movement is rest-to-rest (velocity zero at every join, so velocity is
 continuous) with a trapezoidal (default) or quintic profile under linear / angular speed and
@@ -40,6 +51,7 @@ from typing import Literal
 import numpy as np
 
 from pih_drake import kinematics as K
+from pih_drake import section
 from pih_drake.config import ConfigError, from_dict, load_yaml
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
@@ -66,7 +78,9 @@ class MotionTiming:
     keep the contact phase short (simulation cost grows with simulated contact time).
 
     Attributes:
-        approach_distance_m: length of movement 1, from the start pose to first touch.
+        approach_distance_m: clearance, along z_H, between the pipe's leading rim point and
+            the entry-face plane at the start of movement 1 (movement 1 is longer when the
+            first touch lies inside the bore, and by 1/cos(phi)).
         insertion_depth_m: depth of the end-face centre past the entry face at the end of
             movement 3 (must lie within the bore depth).
         linear_speed_m_s: speed limit of movement 1 (and of the end-face centre in 2).
@@ -124,6 +138,7 @@ class PathGeometry:
     pipe_length_m: float = 0.120
     bore_radius_m: float = 0.0064
     bore_depth_m: float = 0.020
+    chamfer_m: float = 0.0
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> PathGeometry:
@@ -132,6 +147,7 @@ class PathGeometry:
             pipe_length_m=scenario.pipe.length_m,
             bore_radius_m=scenario.fitting.bore_radius_m,
             bore_depth_m=scenario.fitting.bore_depth_m,
+            chamfer_m=scenario.fitting.chamfer_m,
         )
 
 
@@ -261,11 +277,21 @@ class InsertionPath:
         self.theta_rad, self.phi_rad, self.y_m = th, ph, y
         #: Unit direction of movement 1 in H.
         self.approach_dir = np.array([-math.sin(ph), 0.0, -math.cos(ph)])
-        self.c_touch = np.array([params.x_mm * 1e-3, 0.0, R * math.sin(th)])
-        self.c_start = self.c_touch - timing.approach_distance_m * self.approach_dir
+        g = geometry
+        z_touch = section.first_touch_z(
+            params.x_mm * 1e-3, th, R, g.bore_radius_m, g.chamfer_m, g.bore_depth_m
+        )
+        # A pipe that slides in without touching stops at the commanded depth.
+        z_touch = max(z_touch, -timing.insertion_depth_m)
+        self.c_touch = np.array([params.x_mm * 1e-3, 0.0, z_touch])
+        # Start with the leading rim point approach_distance_m in front of the entry plane.
+        z_lead = float(leading_rim_point(self.c_touch, th, R)[2])
+        self.approach_length_m = (timing.approach_distance_m - z_lead) / math.cos(ph)
+        self.c_start = self.c_touch - self.approach_length_m * self.approach_dir
         self.rotation_point = self.c_touch - y * pipe_axis(th)
         self.c_aligned = self.rotation_point + y * pipe_axis(0.0)
-        self.c_end = np.array([self.c_aligned[0], 0.0, -timing.insertion_depth_m])
+        z_end = min(-timing.insertion_depth_m, float(self.c_aligned[2]))
+        self.c_end = np.array([self.c_aligned[0], 0.0, z_end])
 
         v_lin, a_lin = timing.linear_speed_m_s, timing.linear_accel_m_s2
         w_max = math.radians(timing.angular_speed_deg_s)
@@ -277,7 +303,7 @@ class InsertionPath:
             al_max = min(al_max, math.sqrt(max((a_lin / y) ** 2 - w_max**4, 1e-12)))
         kind = timing.profile
         self.profiles = (
-            Profile(timing.approach_distance_m, v_lin, a_lin, kind),
+            Profile(self.approach_length_m, v_lin, a_lin, kind),
             Profile(th, w_max, al_max, kind),
             Profile(self.c_aligned[2] - self.c_end[2], timing.insertion_speed_m_s, a_lin, kind),
         )
@@ -304,6 +330,40 @@ class InsertionPath:
     def touches_face(self) -> bool:
         """Whether the leading point lands on the fitting's face (not over the bore opening)."""
         return bool(np.hypot(*self.leading_point[:2]) > self.geometry.bore_radius_m)
+
+    def _penetration(self, X_HP: np.ndarray) -> float:
+        g = self.geometry
+        th = math.atan2(-X_HP[0, 2], -X_HP[2, 2])  # tilt of z_P from -z_H about y_H
+        c = (X_HP[0, 3], X_HP[2, 3])
+        return section.penetration(
+            c,
+            th,
+            g.pipe_radius_m,
+            g.bore_radius_m,
+            g.chamfer_m,
+            g.bore_depth_m,
+            g.pipe_length_m,
+        )
+
+    def max_penetration_m(self, segment: int, samples: int = 60) -> float:
+        """Largest overlap of the ideal pipe with the ideal (unmoving) fitting in a movement.
+
+        Args:
+            segment: 0, 1 or 2 (movements 1, 2, 3).
+            samples: poses checked, evenly spaced in time.
+
+        Returns:
+            Overlap depth in metres (0 when the ideal parts never overlap). In movement 2 it
+            is what the fitting's compliance must absorb.
+        """
+        t0, t1 = self.segment_times[segment], self.segment_times[segment + 1]
+        X = self.poses_at(np.linspace(t0, t1, samples))
+        return max(0.0, max(self._penetration(Xi) for Xi in X))
+
+    @property
+    def approach_clear(self) -> bool:
+        """Whether movement 1 reaches the touch pose without the ideal pipe hitting anything."""
+        return self.max_penetration_m(0) <= 1e-9
 
     @property
     def final_offset_m(self) -> float:

@@ -55,24 +55,64 @@ def _axis_angle_to_bore(X_HP):
 
 
 # --- geometry of the three movements -------------------------------------------------------
+def _inside_material(pts, bore_r=0.0064, depth=0.020, tol=1e-9):
+    """Mask of points inside the ideal fitting (z_H < 0 outside the bore, or past its bottom)."""
+    below = pts[:, 2] < -tol
+    outside_bore = np.hypot(pts[:, 0], pts[:, 1]) > bore_r + tol
+    return below & (outside_bore | (pts[:, 2] < -depth - tol))
+
+
+def _overlaps(X_HP, bore_r=0.0064, depth=0.020):
+    """Whether the ideal pipe at X_HP overlaps the ideal fitting (either's points in the other)."""
+    if _inside_material(_pipe_surface(X_HP, n_ring=360, n_len=200), tol=0).any():
+        return True
+    # The fitting's sharp entry edge and bottom rim, tested inside the pipe solid.
+    a = np.linspace(0, 2 * np.pi, 20000, endpoint=False)
+    ring = np.stack([np.cos(a), np.sin(a), 0 * a], 1) * bore_r
+    pts = np.concatenate([ring, ring - [0, 0, depth]])
+    local = (pts - X_HP[:3, 3]) @ X_HP[:3, :3]  # in P
+    inside = (
+        (local[:, 2] < 0) & (local[:, 2] > -0.12) & (np.hypot(local[:, 0], local[:, 1]) < R_PIPE)
+    )
+    return bool(inside.any())
+
+
 @pytest.mark.parametrize("p", _random_params(60), ids=lambda p: f"{p.x_mm:.2f}_{p.theta_deg:.1f}")
-def test_first_touch_puts_the_end_face_centre_at_x_and_the_leading_rim_on_the_entry_face(p):
+def test_first_touch_puts_the_end_face_centre_at_x_touching_the_fitting_from_outside(p):
     path = plan_insertion(p)
     X = path.X_touch
     assert X[0, 3] == pytest.approx(p.x_mm * 1e-3, abs=1e-12)
     assert X[1, 3] == pytest.approx(0.0, abs=1e-15)
     assert _axis_angle_to_bore(X) == pytest.approx(math.radians(p.theta_deg), abs=1e-12)
-    z = _pipe_surface(X)[:, 2]
-    assert z.min() >= -1e-12  # nothing of the ideal pipe below the entry-face plane
-    # The lowest rim point (leading edge) lies on the plane z_H = 0, on the upper side.
-    a = np.linspace(0, 2 * np.pi, 3601)
-    rim = (np.stack([np.cos(a), np.sin(a), 0 * a], 1) * R_PIPE) @ X[:3, :3].T + X[:3, 3]
-    k = np.argmin(rim[:, 2])
-    assert rim[k, 2] == pytest.approx(0.0, abs=1e-9)
-    if p.theta_deg > 0.5:
-        assert rim[k, 0] > X[0, 3]  # theta > 0: the upper edge of the end face leads
+    # Nothing of the ideal pipe (checked on its 3-D surface) is inside the fitting...
+    assert not _inside_material(_pipe_surface(X, n_ring=360, n_len=200)).any()
+    # ...and it touches: 10 um further along the bore axis it overlaps the fitting, unless it
+    # slid in freely and stopped at the commanded depth.
+    Xn = X.copy()
+    Xn[2, 3] -= 1e-5
+    at_depth = X[2, 3] == pytest.approx(-path.timing.insertion_depth_m, abs=1e-15)
+    assert at_depth or _overlaps(Xn)
+    if path.touches_face:
+        # The leading rim point (upper edge of the end face) lies on the entry-face plane.
+        a = np.linspace(0, 2 * np.pi, 3601)
+        rim = (np.stack([np.cos(a), np.sin(a), 0 * a], 1) * R_PIPE) @ X[:3, :3].T + X[:3, 3]
+        k = np.argmin(rim[:, 2])
+        assert rim[k, 2] == pytest.approx(0.0, abs=1e-9)
         np.testing.assert_allclose(path.leading_point, rim[k], atol=2e-8)
-    assert path.touches_face == (path.leading_point[0] > 0.0064)
+    if p.theta_deg > 0.5:
+        assert path.leading_point[0] > X[0, 3]  # theta > 0: the upper edge of the end face leads
+
+
+def test_tip_enters_the_bore_when_the_leading_edge_is_over_the_opening():
+    # x = 0, theta = 10 deg: the leading edge (x_H = 5.9 mm) is inside the 6.4 mm bore, so the
+    # tip goes in until the pipe's upper side meets the bore's upper entry edge.
+    path = plan_insertion(ActionParams(0.0, 10.0, 0.0))
+    assert not path.touches_face
+    th = math.radians(10.0)
+    z_lead = -(0.0064 - R_PIPE * math.cos(th)) / math.tan(th)
+    assert path.leading_point[2] == pytest.approx(z_lead, abs=1e-12)
+    # The rotation then presses the pipe up against the bore (the fitting's compliance).
+    assert path.max_penetration_m(1) > 0.5e-3
 
 
 @pytest.mark.parametrize("p", _random_params(60, seed=1), ids=lambda p: f"{p.theta_deg:.1f}")
@@ -85,11 +125,15 @@ def test_movement_1_is_a_straight_line_along_phi_at_fixed_tilt(p):
     # Every point lies behind the touch point on the line of direction phi (from above).
     np.testing.assert_allclose(d - (d @ back)[:, None] * back, 0, atol=1e-12)
     assert np.all(d @ back >= -1e-12)
-    assert np.linalg.norm(d[0]) == pytest.approx(path.timing.approach_distance_m, abs=1e-12)
+    assert np.linalg.norm(d[0]) == pytest.approx(path.approach_length_m, abs=1e-12)
     np.testing.assert_allclose(X[:, :3, :3], np.broadcast_to(X[0, :3, :3], X[:, :3, :3].shape))
-    # The pipe only gets nearer the fitting: its lowest point comes down to z = 0.
+    # It starts with the leading rim point approach_distance_m in front of the entry face.
     lows = [_pipe_surface(Xi, n_len=3)[:, 2].min() for Xi in X]
-    assert np.all(np.diff(lows) <= 1e-12) and lows[-1] == pytest.approx(0, abs=1e-9)
+    assert lows[0] == pytest.approx(path.timing.approach_distance_m, abs=1e-6)
+    # The pipe only gets nearer the fitting; if the approach is clear it never enters it.
+    assert np.all(np.diff(lows) <= 1e-12)
+    if path.approach_clear:
+        assert not any(_inside_material(_pipe_surface(Xi, n_len=40)).any() for Xi in X)
 
 
 @pytest.mark.parametrize("p", _random_params(60, seed=2), ids=lambda p: f"{p.theta_deg:.1f}")
@@ -122,7 +166,8 @@ def test_movement_3_goes_along_the_bore_axis_to_the_commanded_depth(p):
     assert np.all(np.diff(X[:, 2, 3]) <= 1e-15)
     end = path.X_end
     np.testing.assert_allclose(end[:3, 2], [0, 0, -1], atol=1e-12)  # z_P = -z_H
-    assert end[2, 3] == pytest.approx(-path.timing.insertion_depth_m, abs=1e-15)
+    depth = min(-path.timing.insertion_depth_m, path.X_aligned[2, 3])
+    assert end[2, 3] == pytest.approx(depth, abs=1e-15)
     # Offset left by the rotation: x + y sin(theta) (docs/trajectory.md).
     e = (p.x_mm + p.y_mm * math.sin(math.radians(p.theta_deg))) * 1e-3
     assert end[0, 3] == pytest.approx(e, abs=1e-15) and path.final_offset_m == pytest.approx(e)
@@ -138,18 +183,20 @@ def test_aligned_pipe_on_the_axis_ends_inside_the_bore():
 
 
 @pytest.mark.parametrize("p", _random_params(40, seed=5), ids=lambda p: f"{p.theta_deg:.1f}")
-def test_ideal_rotation_lifts_the_pipe_off_the_entry_face(p):
-    # With the plane definition of first touch, the lowest pipe point rises during movement 2
-    # whenever R cos(theta') > y sin(theta') (all theta <= 30 deg for y <= 10 mm): the ideal
-    # pipe touches nothing until movement 3 (docs/trajectory.md, "Consequences").
+def test_ideal_rotation_lifts_off_a_face_touch_and_presses_into_the_bore_from_inside(p):
+    # With the tip on the face, the rotation (y <= 10 mm) lifts the pipe off, since
+    # R cos(theta') > y sin(theta'); with the tip inside the bore, it presses the pipe's upper
+    # side into the bore's upper wall, which the sliding fitting must give way to.
     p = ActionParams(p.x_mm, p.theta_deg, p.phi_deg, min(p.y_mm, 10.0))
     path = plan_insertion(p)
-    t1, t2 = path.segment_times[1:3]
-    lows = [_pipe_surface(X, n_len=3)[:, 2].min() for X in path.poses_at(np.linspace(t1, t2, 40))]
-    assert np.all(np.diff(lows) >= -1e-12)
-    th = math.radians(p.theta_deg)
-    h = R_PIPE * math.sin(th) - p.y_mm * 1e-3 * (1 - math.cos(th))
-    assert path.X_aligned[2, 3] == pytest.approx(h, abs=1e-15) and h >= 0
+    if path.touches_face:
+        assert path.max_penetration_m(1) <= 1e-12
+    elif (
+        p.theta_deg > 5
+        and path.X_touch[2, 3] > -path.timing.insertion_depth_m
+        and p.x_mm * 1e-3 - R_PIPE * math.cos(math.radians(p.theta_deg)) > -0.0064
+    ):  # tip inside, lower rim over the opening: the upper side meets the upper entry edge
+        assert path.max_penetration_m(1) > 0.0
 
 
 # --- timing ------------------------------------------------------------------------------
