@@ -423,13 +423,17 @@ class _Monitor:
         self.max_pen = 0.0
         self.lag_since: float | None = None
         self.contact_steps = 0
-        self.last_t = -1.0
+        self.dt = sc.sim.time_step_s
+        self.last_step = -1
 
     def __call__(self, context):
         t = context.get_time()
-        if t <= self.last_t:  # repeated call at the same time (publish events)
+        # Judge only right after plant steps: the replay's publish events make the simulator
+        # stop (and call the monitor) between steps, and those calls must not count.
+        n = round(t / self.dt)
+        if n <= self.last_step or abs(t - n * self.dt) > 1e-9:
             return self._ok()
-        self.last_t = t
+        self.last_step = n
         rig, st, pc = self.rig, self.st, self.rig.plant_context
         p = self.P.CalcPose(pc, self.H).translation()
         self.depth, self.lateral = float(-p[2]), float(math.hypot(p[0], p[1]))
