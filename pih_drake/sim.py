@@ -23,7 +23,8 @@ Gravity on the arm is compensated ideally (the cell disables it on the arm, grip
 Outcome (``SimSettings``, numbers in models/default_sim.yaml, reasons in ``REASONS``):
 
 * ``inserted``: the end-face centre is inside the bore, at least ``success_depth_m`` past the
-  entry face of the (moving) fitting, in movement 3 or after the path.
+  entry face of the (moving) fitting, once only straight motion along the bore axis is left
+  (movement 3, or any time for theta = 0), or at the end of the path.
 * ``jammed``: the TCP lags its command by more than ``jam_lag_m`` for ``jam_timeout_s``
   (the pipe is stopped by the fitting while the robot pushes on).
 * ``excessive_force``: the contact force on the pipe, averaged over ``force_window_s``,
@@ -354,7 +355,10 @@ class EpisodeRunner:
         # Commanded position of the nominal pipe end in world, at the path's sample times.
         t_cmd, X_HP = cmd if cmd is not None else path.sample()
         p_cmd = (self._X_WH[:3, :3] @ X_HP[:, :3, 3].T).T + self._X_WH[:3, 3]
-        t_insert = path.segment_times[2] if cmd is None else 0.0
+        # Success may stop the episode once only straight motion along the bore axis is left:
+        # from the start of movement 3, or at once for theta = 0 (no rotation at all).
+        straight = cmd is not None or path.theta_rad == 0.0
+        t_insert = 0.0 if straight else path.segment_times[2]
         mon = _Monitor(rig, st, self.scenario, t_cmd, p_cmd, t_insert, T_end, t0)
         sim = rig.simulator
         sim.set_monitor(mon)

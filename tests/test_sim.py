@@ -108,3 +108,14 @@ def test_sim_settings_reject_unknown_keys_and_bad_values(tmp_path):
     p.write_text("force_limit_N: -3\n")
     with pytest.raises(ConfigError, match="force_limit_N"):
         load_sim_settings(p)
+
+
+def test_tilted_insertion_uses_the_fitting_compliance(runner):
+    # Tip into the bore, rotate, push: the rotation lifts the fitting on its spring and the
+    # pipe follows it in (a grid point that succeeded for 20/20 seeds in the scan).
+    p = ActionParams(x_mm=-0.294, theta_deg=21.82, phi_deg=0.0)
+    r = runner.run(p, seed=3)
+    assert r.success, r
+    assert r.peak_travel_m > 0.5e-3  # the fitting moved up
+    straight_from_same_x = runner.run(ActionParams(x_mm=-0.294, theta_deg=0.0), seed=3)
+    assert straight_from_same_x.peak_travel_m < r.peak_travel_m
