@@ -204,11 +204,14 @@ class ContactConfig:
     model: Literal["hydroelastic_with_fallback", "hydroelastic", "point"] = (
         "hydroelastic_with_fallback"
     )
-    discrete_approximation: Literal["sap", "lagged", "similar"] = "sap"
+    discrete_approximation: Literal["sap", "lagged", "similar"] = "lagged"
     pipe: PartContact = PartContact(
-        hydroelastic_modulus_Pa=5.0e7, resolution_hint_m=0.002, hunt_crossley_dissipation_s_m=5.0
+        hydroelastic_modulus_Pa=1.0e11,
+        resolution_hint_m=0.001,
+        hunt_crossley_dissipation_s_m=5.0,
+        margin_m=1.0e-4,
     )
-    fitting: PartContact = PartContact(hunt_crossley_dissipation_s_m=5.0)
+    fitting: PartContact = PartContact(hunt_crossley_dissipation_s_m=5.0, margin_m=1.0e-4)
     #: Point contact (fingers and gripper against the fitting, fallback).
     point_stiffness_N_m: float = 1.0e5
 
@@ -257,7 +260,7 @@ class CellPoses:
     """Where things are. All poses are those of the frames listed in the module docstring."""
 
     X_WB: Pose = Pose()  # UR5 base in world
-    X_WH: Pose = Pose((0.55, 0.0, 0.20), (0.0, -90.0, 0.0))  # hole at rest in world
+    X_WH: Pose = Pose((0.65, 0.0, 0.20), (0.0, -90.0, 0.0))  # hole at rest in world
     X_FT: Pose = Pose((0.0, 0.0, 0.15))  # TCP in flange
     X_TP: Pose = Pose((0.0, 0.0, 0.07), (0.0, 0.0, 90.0))  # pipe end face in TCP (nominal grasp)
     table_top_z_m: float = 0.0  # height of the table top in W (the feeder stands on it)
@@ -265,7 +268,13 @@ class CellPoses:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A whole cell. Fields are extended by the cell builder; keep these names stable."""
+    """A whole cell. Keep these names stable (planner, runner and studies read them).
+
+    Sections: ``pipe``, ``fitting`` (part geometry and masses), ``poses`` (frame placement),
+    ``feeder`` (the fitting's spring-loaded slide), ``gripper`` (grasp width), ``contact``
+    (hydroelastic model and per-part properties), ``sim`` (time step, gravity compensation),
+    ``models`` (directives file, nominal IK guess). docs/cell.md explains every number.
+    """
 
     pipe: PipeConfig = field(default_factory=PipeConfig)
     fitting: FittingConfig = field(default_factory=FittingConfig)
