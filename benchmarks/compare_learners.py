@@ -23,13 +23,19 @@ the markdown table of BENCHMARKS.md.
 
 from __future__ import annotations
 
-import argparse
-import json
-import time
-import warnings
-from pathlib import Path
+import os
 
-import numpy as np
+# one BLAS thread: the machine is shared, and threaded OpenBLAS made the GP peer 30x slower
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 from benchmarks.landscapes import LANDSCAPES
 from benchmarks.peers import (
@@ -59,6 +65,11 @@ LEARNERS = {
     "KDE elim (paper)": (lambda g, s: ElimPeer("", g, KDERepresentation(PAPER_BANDWIDTH), s)),
     "Wilson elim (paper)": (lambda g, s: ElimPeer("", g, WilsonRepresentation(), s)),
     "Wilson-KDE elim": (lambda g, s: ElimPeer("", g, WilsonKDERepresentation(PAPER_BANDWIDTH), s)),
+    "Wilson-KDE elim, n_eff 2^(D/2)E": (
+        lambda g, s: ElimPeer(
+            "", g, WilsonKDERepresentation(PAPER_BANDWIDTH, n_eff="asymptotic"), s
+        )
+    ),
     "adaptive Wilson-KDE elim": (
         lambda g, s: ElimPeer("", g, AdaptiveKDERepresentation(PAPER_BANDWIDTH), s)
     ),
@@ -70,7 +81,9 @@ LEARNERS = {
     "GP classifier + EI": (lambda g, s: GPCPeer("", g, s)),
 }
 #: peers too slow for the full budget/seeds on one core: (budget, seeds) caps
-SLOW = {"Optuna TPE": (1500, 10), "GP classifier + EI": (600, 3)}
+SLOW = {"Optuna TPE": (1200, 10), "GP classifier + EI": (800, 5)}
+#: simulation budget per landscape (what the best learners need, with margin)
+BUDGETS = {"surrogate": 3000, "plateau_cliff": 4000, "narrow_best": 6000}
 
 
 def run_one(landscape, factory, seed: int, budget: int, every: int) -> dict:
@@ -204,7 +217,7 @@ def plot(landscape_name: str, results: dict, path: Path) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--budget", type=int, default=3000)
+    ap.add_argument("--budget", type=int, default=None, help="default: BUDGETS per landscape")
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--every", type=int, default=25)
     ap.add_argument("--landscapes", nargs="*", default=list(LANDSCAPES))
@@ -225,7 +238,7 @@ def main(argv=None) -> None:
         print(f"\n## {land.summary()}", flush=True)
         res, summ = {}, {}
         for name in args.learners:
-            budget, seeds = args.budget, args.seeds
+            budget, seeds = args.budget or BUDGETS.get(lname, 3000), args.seeds
             if name in SLOW:
                 budget, seeds = min(budget, SLOW[name][0]), min(seeds, SLOW[name][1])
             t0 = time.perf_counter()

@@ -163,17 +163,21 @@ class TPEPeer(BetaCounts):
 class GPCPeer(BetaCounts):
     """Laplace GP classifier (scikit-learn) with expected improvement on the latent f.
 
-    Inputs are the grid indices scaled to [0, 1]. Kernel: constant x anisotropic RBF,
-    hyperparameters re-optimised at every refit (from the previous optimum). The model is
+    Inputs are the grid indices scaled to [0, 1]. Kernel: constant x anisotropic RBF;
+    hyperparameters are re-optimised (from the previous optimum) when the data have doubled
+    since the last optimisation, up to ``tune_max`` outcomes, then frozen (the optimisation
+    costs dozens of O(n^3) Laplace fits with gradients). The model is
     refitted every ``refit`` outcomes; in between, ``ask`` hands out the next-best EI
     points of the current model (distinct), i.e. batches of ``refit``. Until both classes
     have been seen it samples uniformly. Recommendation: the highest predicted success
     probability among interior points.
     """
 
-    def __init__(self, name, grid, seed, refit: int = 20, xi: float = 0.01):
+    def __init__(self, name, grid, seed, refit: int = 25, xi: float = 0.01, tune_max: int = 320):
         super().__init__(name, grid, seed)
         self.refit = refit
+        self._next_tune = 0
+        self.tune_max = tune_max
         self.xi = xi
         mi = grid.multi_index(np.arange(len(grid))).astype(float)
         self.X = mi / np.maximum(np.array(grid.shape, dtype=float) - 1.0, 1.0)
@@ -186,24 +190,42 @@ class GPCPeer(BetaCounts):
         self._since = 0
 
     def _fit(self) -> None:
+        from scipy.special import erf
+        from scipy.stats import norm
         from sklearn.gaussian_process import GaussianProcessClassifier
+        from sklearn.gaussian_process._gpc import COEFS, LAMBDAS
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 
         kernel = self._kernel or ConstantKernel(4.0, (0.1, 1e3)) * RBF(
             length_scale=[0.2, 0.2, 0.5], length_scale_bounds=(0.01, 10.0)
         )
-        m = GaussianProcessClassifier(kernel=kernel, random_state=0)
+        n = len(self.ys)
+        # doubling schedule (tune at n, 2n, 4n, ...) up to ``tune_max`` outcomes: sklearn's
+        # marginal-likelihood optimisation took 8 s at n = 400 here, 0.2 s at n = 100
+        tune = n >= self._next_tune and n <= self.tune_max
+        m = GaussianProcessClassifier(
+            kernel=kernel, random_state=0, optimizer="fmin_l_bfgs_b" if tune else None
+        )
         m.fit(self.X[self.Xs], np.array(self.ys))
+        if tune:
+            self._next_tune = 2 * n
         self._kernel = m.kernel_
-        f, var = m.latent_mean_and_variance(self.X)
-        sd = np.sqrt(np.maximum(var, 1e-12))
-        f_best = float(np.max(m.latent_mean_and_variance(self.X[np.unique(self.Xs)])[0]))
-        from scipy.stats import norm
-
+        f, var = m.latent_mean_and_variance(self.X)  # all grid points in one pass
+        var = np.maximum(var, 1e-12)
+        sd = np.sqrt(var)
+        f_best = float(np.max(f[np.unique(self.Xs)]))
         z = (f - f_best - self.xi) / sd
         ei = (f - f_best - self.xi) * norm.cdf(z) + sd * norm.pdf(z)
         self.queue = [int(i) for i in np.argsort(-ei, kind="stable")[: self.refit]]
-        self._proba = m.predict_proba(self.X)[:, 1]
+        # sklearn's predict_proba from the same latent moments (no second solve)
+        alpha = 1.0 / (2.0 * var)
+        gamma = LAMBDAS * f
+        integrals = (
+            np.sqrt(np.pi / alpha)
+            * erf(gamma * np.sqrt(alpha / (alpha + LAMBDAS**2)))
+            / (2.0 * np.sqrt(var * 2.0 * np.pi))
+        )
+        self._proba = (COEFS * integrals).sum(axis=0) + 0.5 * COEFS.sum()
         self.model = m
         self._since = 0
 

@@ -106,8 +106,18 @@ class AdaptiveKDERepresentation(Representation):
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        super().load_state_arrays({k: arrays[k] for k in ("n", "s")} | {})
+        grid = self._require_bound()
+        for k in ("n", "s"):
+            if k not in arrays:
+                raise ParameterError(f"state is missing array {k!r}")
+            a = np.asarray(arrays[k], dtype=float)
+            if a.shape != (len(grid),):
+                raise ParameterError(f"state array {k!r} must have shape ({len(grid)},)")
+            setattr(self, k, a.copy())
         for li, rep in enumerate(self.levels):
+            missing = [f"{k}{li}" for k in ("E", "S", "Q") if f"{k}{li}" not in arrays]
+            if missing:
+                raise ParameterError(f"state is missing array {missing[0]!r}")
             rep.load_state_arrays(
                 {"n": arrays["n"], "s": arrays["s"]}
                 | {k: arrays[f"{k}{li}"] for k in ("E", "S", "Q")}

@@ -1,0 +1,192 @@
+"""Beyond-the-paper representations: Wilson-score KDE and the ICI adaptive bandwidth."""
+
+import numpy as np
+import pytest
+
+from pih_drake.learning import (
+    EliminationLearner,
+    KDERepresentation,
+    WilsonRepresentation,
+)
+from pih_drake.learning.adaptive import AdaptiveKDERepresentation, ici_select
+from pih_drake.learning.wilson_kde import WilsonKDERepresentation, effective_count
+from pih_drake.params import GridAxis, ParameterError, ParameterGrid
+
+
+def grid3():
+    return ParameterGrid(
+        (GridAxis("x_mm", -2, 2, 9), GridAxis("theta_deg", 0, 12, 7), GridAxis("phi_deg", 0, 45, 4))
+    )
+
+
+def random_data(grid, n, seed, p=0.6):
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(grid), n)
+    return idx, rng.random(n) < p
+
+
+def direct_wilson_kde(grid, idx, out, h, z=1.96):
+    """O(G n) sums with the normalised-free Gaussian kernel, then the textbook Wilson
+    score interval (Agresti & Coull) at p = S/E and n = E^2/Q."""
+    x = grid.points
+    xs = x[idx]
+    o = np.asarray(out, dtype=float)
+    mean = np.empty(len(grid))
+    hw = np.empty(len(grid))
+    for g in range(len(grid)):
+        k = np.exp(-0.5 * np.sum(((x[g] - xs) / h) ** 2, axis=1))
+        E, S, Q = k.sum(), k @ o, (k * k).sum()
+        n = E * E / Q
+        p = S / E
+        mean[g] = (p + z * z / (2 * n)) / (1 + z * z / n)
+        hw[g] = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return mean, hw
+
+
+def test_wilson_kde_matches_direct_evaluation_to_1e12():
+    g = grid3()
+    h = np.array([0.6, 2.5, 12.0])
+    idx, out = random_data(g, 200, 1)
+    rep = WilsonKDERepresentation(bandwidth=tuple(h)).bind(g)
+    rep.update(idx, out)
+    m, w = rep.estimate()
+    dm, dw = direct_wilson_kde(g, idx, out, h)
+    np.testing.assert_allclose(m, dm, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(w, dw, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("rule", ["kish", "k0"])
+def test_tiny_bandwidth_gives_exactly_the_per_point_wilson_interval(rule):
+    g = grid3()
+    idx, out = random_data(g, 400, 2)
+    rep = WilsonKDERepresentation(bandwidth=(1e-3, 1e-3, 1e-3), n_eff=rule).bind(g)
+    ws = WilsonRepresentation().bind(g)
+    rep.update(idx, out)
+    ws.update(idx, out)
+    for a, b in zip(rep.estimate(), ws.estimate()):
+        np.testing.assert_allclose(a, b, atol=1e-14, rtol=0)
+
+
+def test_kish_count_is_the_number_of_samples_when_they_share_one_point():
+    g = grid3()
+    rep = WilsonKDERepresentation(bandwidth=(0.8, 3.0, 15.0)).bind(g)
+    rep.update([17] * 12, [True] * 12)
+    n_eff = rep.effective_count()
+    reached = rep.kernel_sums[0] > 1e-300
+    np.testing.assert_allclose(n_eff[reached], 12.0, rtol=1e-9)
+    # the other rules: sum of weights (k0) and the asymptotic 2^(D/2) E of eq. 8
+    E = rep.kernel_sums[0]
+    assert np.allclose(effective_count(E, None, 3, "k0"), E)
+    assert np.allclose(effective_count(E, None, 3, "asymptotic"), 2**1.5 * E)
+    with pytest.raises(ParameterError, match="n_eff"):
+        WilsonKDERepresentation(n_eff="bogus")
+
+
+def test_all_agreeing_neighbours_keep_a_nonzero_width_unlike_the_paper_interval():
+    g = grid3()
+    idx = np.arange(len(g))
+    paper = KDERepresentation(bandwidth=(0.6, 2.5, 12.0)).bind(g)
+    wk = WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)).bind(g)
+    for rep in (paper, wk):
+        rep.update(idx, np.ones(idx.size, dtype=bool))
+    assert np.all(paper.estimate()[1] == 0.0)
+    m, w = wk.estimate()
+    assert np.all(w > 0.01) and np.all(m < 1.0) and np.all(m + w <= 1.0 + 1e-12)
+    # no data: the interval [0, 1]
+    empty = WilsonKDERepresentation().bind(g)
+    assert np.all(empty.estimate()[0] == 0.5) and np.all(empty.estimate()[1] == 0.5)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+    ],
+)
+def test_incremental_updates_equal_one_batch_fit(make):
+    g = grid3()
+    idx, out = random_data(g, 300, 3)
+    inc, bat = make().bind(g), make().bind(g)
+    for i, o in zip(idx, out):
+        inc.update(int(i), bool(o))
+    bat.fit(idx, out)
+    for a, b in zip(inc.estimate(), bat.estimate()):
+        np.testing.assert_allclose(a, b, atol=1e-12, rtol=0)
+    for k, v in inc.state_arrays().items():
+        np.testing.assert_allclose(v, bat.state_arrays()[k], atol=1e-10, rtol=1e-12)
+
+
+def test_ici_takes_the_widest_level_whose_running_intersection_is_not_empty():
+    # point 0: all consistent -> level 2; point 1: level 1 leaves level 0's interval -> 0;
+    # point 2: level 2 inconsistent with the intersection of 0 and 1 -> 1
+    means = np.array([[0.5, 0.5, 0.5], [0.55, 0.9, 0.6], [0.52, 0.9, 0.9]])
+    hws = np.array([[0.3, 0.1, 0.2], [0.1, 0.05, 0.1], [0.05, 0.02, 0.05]])
+    assert ici_select(means, hws).tolist() == [2, 0, 1]
+
+
+def test_adaptive_bandwidth_is_wide_on_a_plateau_and_narrow_at_a_cliff():
+    g = ParameterGrid((GridAxis("x_mm", -5, 5, 35), GridAxis("theta_deg", 0, 30, 23)))
+    mi = g.multi_index(np.arange(len(g)))
+    truth = np.where(mi[:, 0] < 17, 0.98, 0.02)  # a cliff between x index 16 and 17
+    rng = np.random.default_rng(4)
+    idx = np.repeat(np.arange(len(g)), 30)
+    out = rng.random(idx.size) < truth[idx]
+    rep = AdaptiveKDERepresentation(bandwidth=(0.2, 0.93)).bind(g)
+    rep.fit(idx, out)
+    level = rep.selected_level().reshape(g.shape)
+    far = np.r_[0:10, 25:35]
+    assert level[far].mean() > 2.5  # mostly the widest of 4 levels
+    assert level[15:19].mean() < 1.5  # next to the cliff: narrow
+    m, _ = rep.estimate()
+    m = m.reshape(g.shape)
+    # the fixed wide kernel smears the cliff; the adaptive one keeps it sharp
+    wide = WilsonKDERepresentation(bandwidth=(0.8, 3.72)).bind(g)
+    wide.fit(idx, out)
+    mw = wide.estimate()[0].reshape(g.shape)
+    assert np.abs(m[16] - 0.98).max() < np.abs(mw[16] - 0.98).max()
+
+
+def test_adaptive_with_one_scale_is_the_wilson_kde():
+    g = grid3()
+    idx, out = random_data(g, 150, 5)
+    a = AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0), scales=(1.0,)).bind(g)
+    w = WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)).bind(g)
+    a.update(idx, out)
+    w.update(idx, out)
+    for x, y in zip(a.estimate(), w.estimate()):
+        np.testing.assert_array_equal(x, y)
+    with pytest.raises(ParameterError, match="scales"):
+        AdaptiveKDERepresentation(scales=(2.0, 1.0))
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+    ],
+)
+def test_seeded_learning_runs_are_identical_and_state_round_trips(make):
+    g = grid3()
+    truth = np.linspace(0.1, 0.99, len(g))
+
+    def run(learner, steps, seed0):
+        sim = np.random.default_rng(seed0)
+        for _ in range(steps):
+            i = learner.ask()
+            learner.tell(i, bool(sim.random() < truth[i]))
+        return learner
+
+    a = run(EliminationLearner(g, make(), rng=7), 200, 1)
+    b = run(EliminationLearner(g, make(), rng=7), 200, 1)
+    assert np.array_equal(a.history.index, b.history.index)
+    # state arrays round trip: a copy continues exactly like the original
+    rep = make().bind(g)
+    rep.load_state_arrays(a.representation.state_arrays())
+    for x, y in zip(rep.estimate(), a.estimate()):
+        np.testing.assert_array_equal(x, y)
+    rep.update(3, True)
+    a.representation.update(3, True)
+    for x, y in zip(rep.estimate(), a.estimate()):
+        np.testing.assert_array_equal(x, y)
