@@ -1,4 +1,4 @@
-"""Beyond-the-paper representations: Wilson-score KDE and the ICI adaptive bandwidth."""
+"""Beyond the paper: Wilson-score KDE, ICI adaptive bandwidth, batch-aware selection."""
 
 import numpy as np
 import pytest
@@ -9,6 +9,8 @@ from pih_drake.learning import (
     WilsonRepresentation,
 )
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation, ici_select
+from pih_drake.learning.batch import BatchAwareLearner, _Fantasy
+from pih_drake.learning.kde import kernel_column
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation, effective_count
 from pih_drake.params import GridAxis, ParameterError, ParameterGrid
 
@@ -190,3 +192,73 @@ def test_seeded_learning_runs_are_identical_and_state_round_trips(make):
     a.representation.update(3, True)
     for x, y in zip(rep.estimate(), a.estimate()):
         np.testing.assert_array_equal(x, y)
+
+
+def _trained(rep, grid, n=300, seed=2):
+    learner = BatchAwareLearner(grid, rep, rng=seed)
+    idx, out = random_data(grid, n, seed, p=0.7)
+    learner.tell(idx, out)
+    return learner
+
+
+def test_fantasy_widths_equal_a_mean_preserving_update_of_the_paper_kde():
+    g = grid3()
+    learner = _trained(KDERepresentation(bandwidth=(0.6, 2.5, 12.0)), g)
+    rep = learner.representation
+    cand = np.arange(len(g))
+    f = _Fantasy(rep, cand)
+    f.add(40)
+    # the paper interval after one more sample at 40 with the current mean everywhere
+    E, S = rep.kernel_sums
+    col = kernel_column(rep.tables, np.unravel_index(40, g.shape))
+    mu = np.clip(S / E, 0, 1)
+    hw = 1.96 * np.sqrt(mu * (1 - mu) / (2**1.5 * (E + col)))
+    np.testing.assert_allclose(f.hw, np.minimum(hw, 1.0), atol=1e-12, rtol=0)
+
+
+def test_fantasy_widths_equal_a_mean_preserving_wilson_kde_update_within_the_guards():
+    g = grid3()
+    learner = _trained(WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)), g)
+    rep = learner.representation
+    f = _Fantasy(rep, np.arange(len(g)))
+    f.add(40)
+    E, S = rep.kernel_sums
+    col = kernel_column(rep.tables, np.unravel_index(40, g.shape))
+    Q = rep.state_arrays()["Q"]
+    z = 1.96
+    mu = S / E
+    n_new = np.minimum((E + col) ** 2 / (Q + col**2), E * E / Q + col)
+    # textbook Wilson half-width at n_new, capped at the current width
+    hw = z / (1 + z * z / n_new) * np.sqrt(mu * (1 - mu) / n_new + z * z / (4 * n_new**2))
+    old = rep.estimate()[1]
+    np.testing.assert_allclose(f.hw, np.minimum(hw, old), atol=1e-12, rtol=0)
+    assert np.sum(f.hw < old - 1e-6) > 10  # the neighbourhood of the pick got narrower
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: KDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+        lambda: WilsonRepresentation(),
+    ],
+)
+def test_batch_aware_ask_gives_distinct_candidates_and_batch_of_one_is_the_paper_rule(make):
+    g = ParameterGrid.paper()
+    rng = np.random.default_rng(3)
+    idx = rng.integers(0, len(g), 400)
+    out = rng.random(400) < 0.5
+    aware = BatchAwareLearner(g, make(), rng=1)
+    aware.tell(idx, out)
+    cand = set(aware.candidates().tolist())
+
+    for _ in range(20):
+        a = aware.ask(8)
+        assert len(set(a.tolist())) == 8 and set(a.tolist()) <= cand
+    # a batch of one is the paper's selection, draw for draw
+    a1 = BatchAwareLearner(g, make(), rng=5)
+    p1 = EliminationLearner(g, make(), rng=5)
+    a1.tell(idx, out)
+    p1.tell(idx, out)
+    assert [a1.ask() for _ in range(5)] == [p1.ask() for _ in range(5)]
