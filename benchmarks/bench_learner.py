@@ -12,20 +12,27 @@ Pure numpy + the analytic surrogate (pih_drake.surrogate); no Drake. Figures go 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from pih_drake.learning import (
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+
+from pih_drake.learning import (  # noqa: E402
     EliminationLearner,
     KDERepresentation,
     NaiveSampling,
     WilsonRepresentation,
     figure4_metrics,
 )
-from pih_drake.learning.bandwidth import select_bandwidth, select_bandwidth_repeated
-from pih_drake.params import GridAxis, ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator, full_points
+from pih_drake.learning.bandwidth import (  # noqa: E402
+    select_bandwidth,
+    select_bandwidth_repeated,
+)
+from pih_drake.params import GridAxis, ParameterGrid  # noqa: E402
+from pih_drake.surrogate import SurrogateSimulator, full_points  # noqa: E402
 
 SUR = SurrogateSimulator()
 
@@ -133,7 +140,7 @@ def fmt(v, budget):
     return f"{v}" if v is not None else f"> {budget}"
 
 
-def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
+def bench_comparison(seeds, budget_kde, budget_ws, budget_naive, plot=None):
     g = ParameterGrid.paper()
     pts = full_points(g)
     truth = SUR.true_probability_on_grid(g)
@@ -146,7 +153,7 @@ def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
         f"   surrogate: mean true success over the grid {truth.mean():.3f};"
         f" {np.mean(truth >= 0.99) * 100:.1f} % of points >= 0.99"
     )
-    rows = []
+    histories = {}
     for seed in seeds:
         for name, make, budget in [
             ("KDE", lambda s: EliminationLearner(g, KDERepresentation(), rng=s), budget_kde),
@@ -171,25 +178,80 @@ def bench_comparison(seeds, budget_kde, budget_ws, budget_naive):
             else:
                 best_txt = ""
             cand = learner.candidates().size
-            rows.append((name, seed, m, budget))
+            if seed == seeds[0]:
+                histories[name] = learner.history
             print(
                 f"   seed {seed} {name:20s} 80%: {fmt(m['to_80'], budget):>7s}"
                 f"  90%: {fmt(m['to_90'], budget):>7s}  <2000: {fmt(m['to_lt_2000'], budget):>7s}"
                 f"  candidates at {budget}: {cand:5d}  {best_txt}  ({wall:.1f} s)"
+            )
+    if plot:
+        plot_figure4(histories, plot)
+
+
+def plot_figure4(histories, path):
+    """The paper's Figure 4 for the first seed: candidates left and rolling success."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in ("Wilson", "KDE", "KDE-wilson-interval") if n in histories]
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.6 * len(names)))
+    for ax, name in zip(np.atleast_1d(axes), names):
+        h = histories[name]
+        it = np.arange(1, len(h) + 1)
+        ax.plot(it, h.n_candidates, color="tab:blue", label="points in consideration")
+        ax.set_ylabel("candidates", color="tab:blue")
+        ax.set_ylim(0, 4100)
+        ax2 = ax.twinx()
+        ax2.plot(it, 100 * h.rolling_success(150), color="tab:red", lw=0.8)
+        ax2.set_ylabel("success, last 150 [%]", color="tab:red")
+        ax2.set_ylim(0, 100)
+        ax.set_title(f"{name} (surrogate)")
+        ax.set_xlabel("iteration")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"   Figure 4 written to {path}")
+
+
+def bench_batched(seeds, budget=3000, workers=(4, 8)):
+    """KDE learner driven by ask(n)/tell(arrays), as n parallel workers would."""
+    g = ParameterGrid.paper()
+    pts = full_points(g)
+    truth = SUR.true_probability_on_grid(g)
+    print("== KDE with n parallel workers (ask(n), tell arrays); budget", budget)
+    for n in workers:
+        for seed in seeds:
+            learner = EliminationLearner(g, KDERepresentation(), rng=seed)
+            uv = SUR.sample_perturbation(np.random.default_rng(1000 + seed), budget + n)
+            it = 0
+            while it < budget:
+                idx = learner.ask(n)
+                learner.tell(idx, SUR.success(pts[idx], uv[it : it + n, 0], uv[it : it + n, 1]))
+                it += n
+            m = figure4_metrics(learner.history)
+            print(
+                f"   n = {n:2d} seed {seed}  80%: {fmt(m['to_80'], budget):>6s}"
+                f"  90%: {fmt(m['to_90'], budget):>6s}  <2000: {fmt(m['to_lt_2000'], budget):>6s}"
+                f"  best10 true min {truth[learner.best(10)].min():.3f}"
             )
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one seed, smaller budgets")
+    ap.add_argument("--plot", metavar="PNG", help="also draw the paper's Figure 4 (first seed)")
     args = ap.parse_args()
     bench_paper_grid()
     bench_scaling()
     bench_cv()
     if args.quick:
-        bench_comparison([0], 3000, 20000, 8050)
+        bench_comparison([0], 3000, 20000, 8050, plot=args.plot)
+        bench_batched([0])
     else:
-        bench_comparison([0, 1, 2], 3000, 20000, 20000)
+        bench_comparison([0, 1, 2], 3000, 20000, 20000, plot=args.plot)
+        bench_batched([0, 1, 2])
 
 
 if __name__ == "__main__":

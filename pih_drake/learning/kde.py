@@ -133,9 +133,10 @@ def kde_interval(
         z: normal quantile.
         min_support: below this ``E`` a point counts as unexplored (0.5 +- max_half_width).
         max_half_width: cap of the half-width.
-        interval: ``"paper"``: eq. 6 and eq. 8 with the density. ``"wilson"``: the Wilson
-            score interval (eqs. 3, 4) of the eq. 6 estimate at the effective sample size
-            ``2^(D/2) E`` of eq. 8 (no zero widths where all nearby outcomes agree; an
+        interval: ``"paper"``: eq. 6 and eq. 8 with the density. ``"wilson"``: Wilson's
+            mean and interval (eqs. 3, 4) with the eq. 6 estimate as the observed rate and
+            the effective sample size ``2^(D/2) E`` of eq. 8 as n, so the mean is pulled
+            towards 0.5 where support is thin (no zero widths where all nearby outcomes agree; an
             unexplored point gets Wilson's own limit 0.5 +- 0.5; ``min_support`` and
             ``max_half_width`` are not used).
     """
@@ -150,7 +151,7 @@ def kde_interval(
     if interval != "paper":
         raise ParameterError(f"interval must be one of {INTERVALS}, got {interval!r}")
     supported = E >= min_support
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         mu = S / E  # NaN/inf where E == 0: replaced below
         np.clip(mu, 0.0, 1.0, out=mu)
         hw = mu * (1.0 - mu)
