@@ -3,7 +3,8 @@
 Every learner runs through the same ask/tell loop with the same episode seeds (common
 random numbers: episode ``t`` of run ``seed`` uses simulation seed ``1_000_003 * seed +
 t`` whatever the learner asks). Per run it records, at checkpoints every ``--every``
-simulations, the true success of the learner's top recommendation, and the outcomes
+simulations (every 5 for the first 200), the true success of the learner's top
+recommendation, and the outcomes
 (for the rolling success over the last 150). Metrics per learner over the seeds:
 
 - sims_to_099: the first checkpoint from which the recommendation's true success is
@@ -54,6 +55,8 @@ from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 ROOT = Path(__file__).resolve().parents[1]
 WINDOW = 150
 TARGET = 0.99
+#: checkpoints every 5 simulations up to here, then every ``--every``
+EARLY = 200
 
 
 def _elim(name, rep_factory):
@@ -104,7 +107,7 @@ def run_one(landscape, factory, seed: int, budget: int, every: int) -> dict:
         peer.tell(i, o)
         t_learn += time.perf_counter() - t0
         outcomes[t] = o
-        if (t + 1) % every == 0 or t + 1 == budget:
+        if (t + 1) % (5 if t < EARLY else every) == 0 or t + 1 == budget:
             t0 = time.perf_counter()
             r = peer.recommend()
             t_learn += time.perf_counter() - t0
@@ -180,36 +183,60 @@ TABLE_HEAD = (
 )
 
 
+def at_budget(runs: list[dict], sims: int) -> float | None:
+    """Median true success of the recommendation at checkpoint ``sims`` (None if beyond)."""
+    vals = [r["rec_truth"][r["checks"].index(sims)] for r in runs if sims in r["checks"]]
+    return float(np.median(vals)) if len(vals) == len(runs) else None
+
+
+def equal_budget_table(all_results: dict, points=(100, 400, 800, 1200)) -> str:
+    """Median true success of each learner's recommendation after the same simulations."""
+    head = "| learner | " + " | ".join(f"{ln} @ {p}" for ln in all_results for p in points)
+    lines = [head + " |", "| --- " * (1 + len(points) * len(all_results)) + "|"]
+    names = list(next(iter(all_results.values())))
+    for name in names:
+        cells = []
+        for res in all_results.values():
+            for p in points:
+                v = at_budget(res[name], p) if name in res else None
+                cells.append("-" if v is None else f"{v:.3f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def plot(landscape_name: str, results: dict, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True)
+    fig, (a0, a1, a2) = plt.subplots(3, 1, figsize=(9, 11), sharex=True)
     for k, (name, runs) in enumerate(results.items()):
         col = plt.cm.tab10(k % 10)
         ls = "-" if k < 10 else "--"
         checks = np.array(runs[0]["checks"])
         truth = np.array([r["rec_truth"] for r in runs])
+        a0.plot(checks, np.mean(truth >= TARGET, axis=0), color=col, ls=ls, label=name)
         a1.plot(checks, np.median(truth, axis=0), color=col, ls=ls, label=name)
         a1.fill_between(
             checks,
             np.percentile(truth, 25, axis=0),
             np.percentile(truth, 75, axis=0),
             color=col,
-            alpha=0.12,
+            alpha=0.10,
         )
         roll = np.array([rolling(r["outcomes"]) for r in runs]).mean(axis=0)
         a2.plot(np.arange(1, roll.size + 1), roll, color=col, ls=ls, label=name)
+    a0.set_ylabel(f"share of seeds whose\nrecommendation is >= {TARGET}")
+    a0.set_ylim(-0.02, 1.02)
+    a0.set_title(f"{landscape_name}: learners on the paper's 35 x 23 x 5 grid")
     a1.axhline(TARGET, color="k", lw=0.8, ls=":")
     a1.set_ylabel("true success of recommendation\n(median, IQR band)")
-    a1.set_ylim(0.0, 1.01)
-    a1.set_title(f"{landscape_name}: learners on the paper's 35 x 23 x 5 grid")
+    a1.set_ylim(0.8, 1.005)
     a2.set_ylabel(f"rolling success, last {WINDOW}\n(mean over seeds)")
     a2.set_xlabel("simulations")
     a2.set_ylim(0.0, 1.01)
-    a1.legend(fontsize=7, loc="lower right", ncol=2)
+    a0.legend(fontsize=7, loc="upper left", ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -225,6 +252,10 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="2 seeds, budget 600, no slow peers")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "compare_learners.json"))
     ap.add_argument("--plots", default=str(ROOT / "docs"))
+    ap.add_argument(
+        "--merge", action="store_true", help="re-run --learners, keep the rest from --out"
+    )
+    ap.add_argument("--report", action="store_true", help="only tables and plots from --out")
     args = ap.parse_args(argv)
     if args.quick:
         args.seeds, args.budget = 2, 600
@@ -232,11 +263,16 @@ def main(argv=None) -> None:
     warnings.filterwarnings("ignore")
     all_results: dict = {}
     all_summary: dict = {}
+    if args.report:  # tables and plots from --out, no runs
+        args.merge, args.learners = True, []
+    if args.merge:  # re-run some learners, keep the others' results from --out
+        old = json.loads(Path(args.out).read_text())
+        all_results, all_summary = old["runs"], old["summary"]
     t_start = time.perf_counter()
     for lname in args.landscapes:
         land = LANDSCAPES[lname]()
         print(f"\n## {land.summary()}", flush=True)
-        res, summ = {}, {}
+        res, summ = all_results.get(lname, {}), all_summary.get(lname, {})
         for name in args.learners:
             budget, seeds = args.budget or BUDGETS.get(lname, 3000), args.seeds
             if name in SLOW:
@@ -252,6 +288,8 @@ def main(argv=None) -> None:
             Path(args.plots).mkdir(parents=True, exist_ok=True)
             plot(lname, res, Path(args.plots) / f"compare_{lname}.png")
     print(f"\ntotal {time.perf_counter() - t_start:.0f} s")
+    print("\n### at equal budgets (median true success of the recommendation)\n")
+    print(equal_budget_table(all_results))
     for lname, summ in all_summary.items():
         print(f"\n### {lname}\n\n{TABLE_HEAD}")
         for name, s in summ.items():

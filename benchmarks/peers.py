@@ -163,7 +163,10 @@ class TPEPeer(BetaCounts):
 class GPCPeer(BetaCounts):
     """Laplace GP classifier (scikit-learn) with expected improvement on the latent f.
 
-    Inputs are the grid indices scaled to [0, 1]. Kernel: constant x anisotropic RBF;
+    Inputs are the grid indices scaled to [0, 1]. Kernel: constant x anisotropic RBF with
+    length scales in [0.01, 1] (with a looser upper bound, 10, the marginal likelihood of
+    the first ~100 mostly failed episodes picked a flat function on narrow_best and the
+    GP never found the good region);
     hyperparameters are re-optimised (from the previous optimum) when the data have doubled
     since the last optimisation, up to ``tune_max`` outcomes, then frozen (the optimisation
     costs dozens of O(n^3) Laplace fits with gradients). The model is
@@ -197,7 +200,7 @@ class GPCPeer(BetaCounts):
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 
         kernel = self._kernel or ConstantKernel(4.0, (0.1, 1e3)) * RBF(
-            length_scale=[0.2, 0.2, 0.5], length_scale_bounds=(0.01, 10.0)
+            length_scale=[0.2, 0.2, 0.5], length_scale_bounds=(0.01, 1.0)
         )
         n = len(self.ys)
         # doubling schedule (tune at n, 2n, 4n, ...) up to ``tune_max`` outcomes: sklearn's

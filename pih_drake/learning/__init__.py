@@ -32,3 +32,11 @@ __all__ = [
     "separated_best",
     "wilson_interval",
 ]
+
+# Beyond the paper (benchmarks/compare_learners.py, docs/compare_learners.md): options of
+# the learner, not its default.
+from pih_drake.learning.adaptive import AdaptiveKDERepresentation  # noqa: E402
+from pih_drake.learning.batch import BatchAwareLearner  # noqa: E402
+from pih_drake.learning.wilson_kde import WilsonKDERepresentation  # noqa: E402
+
+__all__ += ["AdaptiveKDERepresentation", "BatchAwareLearner", "WilsonKDERepresentation"]
