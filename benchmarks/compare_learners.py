@@ -76,6 +76,11 @@ LEARNERS = {
     "adaptive Wilson-KDE elim": (
         lambda g, s: ElimPeer("", g, AdaptiveKDERepresentation(PAPER_BANDWIDTH), s)
     ),
+    "adaptive Wilson-KDE elim, 0.5-1x": (
+        lambda g, s: ElimPeer(
+            "", g, AdaptiveKDERepresentation(PAPER_BANDWIDTH, scales=(0.5, 1.0)), s
+        )
+    ),
     "naive sampling": (lambda g, s: NaivePeer("", g, s)),
     "uniform + Beta": (lambda g, s: UniformBetaPeer("", g, s)),
     "Thompson": (lambda g, s: ThompsonPeer("", g, s)),
