@@ -217,7 +217,7 @@ def plot(landscape_name: str, results: dict, path: Path) -> None:
 
     fig, (a0, a1, a2) = plt.subplots(3, 1, figsize=(9, 11), sharex=True)
     for k, (name, runs) in enumerate(results.items()):
-        col = plt.cm.tab10(k % 10)
+        col = plt.cm.tab10(k) if k < 10 else ("black", "magenta", "lime")[(k - 10) % 3]
         ls = "-" if k < 10 else "--"
         checks = np.array(runs[0]["checks"])
         truth = np.array([r["rec_truth"] for r in runs])
