@@ -78,8 +78,8 @@ def _bump(d2: np.ndarray, power: float = 1.0) -> np.ndarray:
 class NarrowBestLandscape(Landscape):
     """A broad 0.95 region and a narrow 0.998 region right beside it.
 
-    Broad: a flat-topped bump centred at (i, j) = (12, 12), radius about 6 x 5 steps, all
-    phi below 35 deg, value 0.95. Narrow: 0.998 on the 3 x 3 x 1 points around (i, j, k) =
+    Broad: a flat-topped bump of 0.95 centred at (i, j, k) = (12, 12, 0) (38 points >= 0.94,
+    x index 9..15, theta index 10..14, phi index 0..1; 82 points >= 0.9). Narrow: 0.998 on the 3 x 3 x 1 points around (i, j, k) =
     (21, 12, 1), falling to 0.37 of that two steps away in x or theta and to 0.25 one phi
     step away; it touches the edge of the broad region. Background 0.05. Only those 9
     points reach 0.99.
