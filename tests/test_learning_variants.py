@@ -262,3 +262,24 @@ def test_batch_aware_ask_gives_distinct_candidates_and_batch_of_one_is_the_paper
     a1.tell(idx, out)
     p1.tell(idx, out)
     assert [a1.ask() for _ in range(5)] == [p1.ask() for _ in range(5)]
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0), n_eff="k0"),
+        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0), scales=(0.5, 1.0)),
+    ],
+)
+def test_config_rebuilds_the_same_representation(make):
+    g = grid3()
+    idx, out = random_data(g, 120, 6)
+    a = make().bind(g)
+    a.update(idx, out)
+    cfg = a.config()
+    kind = cfg.pop("kind")
+    assert kind == a.kind
+    b = type(a)(**cfg).bind(g)
+    b.load_state_arrays(a.state_arrays())
+    for x, y in zip(a.estimate(), b.estimate()):
+        np.testing.assert_array_equal(x, y)
