@@ -50,6 +50,7 @@ from benchmarks.peers import (
 )
 from pih_drake.learning import PAPER_BANDWIDTH, KDERepresentation, WilsonRepresentation
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation
+from pih_drake.learning.online_cv import OnlineCVLearner
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,6 +80,16 @@ LEARNERS = {
     "adaptive Wilson-KDE elim, 0.5-1x": (
         lambda g, s: ElimPeer(
             "", g, AdaptiveKDERepresentation(PAPER_BANDWIDTH, scales=(0.5, 1.0)), s
+        )
+    ),
+    "KDE elim + online CV bandwidth": (
+        lambda g, s: ElimPeer(
+            "", g, KDERepresentation(PAPER_BANDWIDTH), s, learner_cls=OnlineCVLearner
+        )
+    ),
+    "Wilson-KDE elim + online CV bandwidth": (
+        lambda g, s: ElimPeer(
+            "", g, WilsonKDERepresentation(PAPER_BANDWIDTH), s, learner_cls=OnlineCVLearner
         )
     ),
     "naive sampling": (lambda g, s: NaivePeer("", g, s)),
@@ -217,7 +228,9 @@ def plot(landscape_name: str, results: dict, path: Path) -> None:
 
     fig, (a0, a1, a2) = plt.subplots(3, 1, figsize=(9, 11), sharex=True)
     for k, (name, runs) in enumerate(results.items()):
-        col = plt.cm.tab10(k) if k < 10 else ("black", "magenta", "lime")[(k - 10) % 3]
+        col = (
+            plt.cm.tab10(k) if k < 10 else ("black", "magenta", "lime", "saddlebrown")[(k - 10) % 4]
+        )
         ls = "-" if k < 10 else "--"
         checks = np.array(runs[0]["checks"])
         truth = np.array([r["rec_truth"] for r in runs])

@@ -1,4 +1,5 @@
-"""Beyond the paper: Wilson-score KDE, ICI adaptive bandwidth, batch-aware selection."""
+"""Beyond the paper: Wilson-score KDE, ICI adaptive bandwidth, batch-aware selection,
+online CV bandwidth."""
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from pih_drake.learning import (
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation, ici_select
 from pih_drake.learning.batch import BatchAwareLearner, _Fantasy
 from pih_drake.learning.kde import kernel_column
+from pih_drake.learning.online_cv import OnlineCVLearner
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation, effective_count
 from pih_drake.params import GridAxis, ParameterError, ParameterGrid
 
@@ -283,3 +285,38 @@ def test_config_rebuilds_the_same_representation(make):
     b.load_state_arrays(a.state_arrays())
     for x, y in zip(a.estimate(), b.estimate()):
         np.testing.assert_array_equal(x, y)
+
+
+def _run_cv(seed=0, steps=260, first=60):
+    g = grid3()
+    truth = np.where(g.multi_index(np.arange(len(g)))[:, 0] < 4, 0.95, 0.1)
+    learner = OnlineCVLearner(
+        g, KDERepresentation(bandwidth=(0.5, 2.0, 15.0)), rng=seed, first=first
+    )
+    sim = np.random.default_rng(seed + 100)
+    for _ in range(steps):
+        i = learner.ask()
+        learner.tell(i, bool(sim.random() < truth[i]))
+    return learner
+
+
+def test_online_cv_reselects_on_a_doubling_schedule_and_refits_on_all_data():
+    learner = _run_cv()
+    assert [n for n, _ in learner.bandwidth_history] == [60, 120, 240]
+    n_last, h = learner.bandwidth_history[-1]
+    # the representation is the one a fresh KDE with that bandwidth gives on all the data
+    ref = KDERepresentation(bandwidth=h).bind(learner.grid)
+    ref.fit(learner.history.index, learner.history.outcome)
+    assert learner.representation.bandwidth == tuple(h)
+    for x, y in zip(learner.estimate(), ref.estimate()):
+        np.testing.assert_allclose(x, y, atol=1e-9, rtol=0)
+    # the CV moved the bandwidth away from the start on at least one axis
+    assert any(abs(a - b) > 1e-6 for a, b in zip(h, (0.5, 2.0, 15.0)))
+
+
+def test_online_cv_runs_are_seeded_and_need_a_bandwidth():
+    a, b = _run_cv(seed=3), _run_cv(seed=3)
+    assert np.array_equal(a.history.index, b.history.index)
+    assert a.bandwidth_history == b.bandwidth_history
+    with pytest.raises(ParameterError, match="bandwidth"):
+        OnlineCVLearner(grid3(), WilsonRepresentation())
