@@ -49,7 +49,7 @@ naive:
   batch_size: 64
 resample:
   candidates: 10
-  repeats: 500
+  repeats: 50
 bandwidth:
   repetitions: 5
   samples: 5000
@@ -58,4 +58,4 @@ report:
   bad_points: 3
 output:
   root: runs
-  run_dir: /work/runs_study/paper
+  run_dir: /work/runs/paper-v2
