@@ -159,5 +159,19 @@ def load_yaml(path: str | Path) -> Any:
         raise ConfigError(f"{p}: invalid YAML{at}") from None
 
 
+def load_file(cls: type[T], path: str | Path) -> T:
+    """Load YAML file ``path`` into dataclass ``cls`` strictly (``from_dict``).
+
+    Raises:
+        ConfigError: one line, prefixed with the file name, naming the offending field.
+    """
+    p = Path(path)
+    data = load_yaml(p)
+    try:
+        return from_dict(cls, data)
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+
+
 def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else str(key)

@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from pih_drake.config import ConfigError, from_dict, load_yaml
+from pih_drake.config import ConfigError, load_file
 
 #: Root of the repository's models (``package://pih_drake/...`` resolves here).
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -324,9 +324,4 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     Raises:
         ConfigError: one line naming the file and the offending field.
     """
-    p = Path(path) if path is not None else DEFAULT_SCENARIO
-    data = load_yaml(p)
-    try:
-        return from_dict(Scenario, data)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
+    return load_file(Scenario, path if path is not None else DEFAULT_SCENARIO)

@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.config import ConfigError, from_dict, load_yaml
+from pih_drake.config import ConfigError, load_file
 from pih_drake.params import ActionParams
 from pih_drake.perturbation import GraspPerturbation, sample_perturbation
 from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
@@ -98,11 +98,7 @@ class SimSettings:
 
 def load_sim_settings(path: str | Path | None = None) -> SimSettings:
     """Load simulator settings from YAML (default models/default_sim.yaml), strictly."""
-    p = Path(path) if path is not None else DEFAULT_SIM
-    try:
-        return from_dict(SimSettings, load_yaml(p))
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
+    return load_file(SimSettings, path if path is not None else DEFAULT_SIM)
 
 
 @dataclass(frozen=True)

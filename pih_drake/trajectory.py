@@ -52,7 +52,7 @@ import numpy as np
 
 from pih_drake import kinematics as K
 from pih_drake import section
-from pih_drake.config import ConfigError, from_dict, load_yaml
+from pih_drake.config import ConfigError, load_file
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.scenario import MODELS_DIR, Scenario, load_scenario
 
@@ -123,11 +123,7 @@ class MotionTiming:
 
 def load_motion(path: str | Path | None = None) -> MotionTiming:
     """Load motion timing from YAML (default models/default_motion.yaml), strictly."""
-    p = Path(path) if path is not None else DEFAULT_MOTION
-    try:
-        return from_dict(MotionTiming, load_yaml(p))
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
+    return load_file(MotionTiming, path if path is not None else DEFAULT_MOTION)
 
 
 @dataclass(frozen=True)

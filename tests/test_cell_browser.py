@@ -11,17 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from chromium import CHROMIUM, launch
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-]
 #: Scene-tree paths (under /drake/illustration or /drake/visualizer) that must hold meshes.
 PARTS = ("ur5", "gripper", "pipe", "fitting", "feeder", "table")
 
@@ -54,7 +45,7 @@ def render(html: Path, png: Path | None = None, size=(1280, 800)):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        browser = launch(p)
         page = browser.new_page(viewport={"width": size[0], "height": size[1]})
         page.goto(html.resolve().as_uri())
         page.wait_for_function(

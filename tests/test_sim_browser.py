@@ -2,20 +2,11 @@
 
 import numpy as np
 import pytest
+from chromium import launch
 
 from pih_drake.params import ActionParams
 
 playwright = pytest.importorskip("playwright.sync_api")
-
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-]
 
 
 def _frame(page, t: float) -> np.ndarray:
@@ -48,7 +39,7 @@ def test_recorded_episode_replays_offline_and_moves(tmp_path):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        browser = launch(pw)
         try:
             page = browser.new_page(viewport={"width": 640, "height": 480})
             errors = []

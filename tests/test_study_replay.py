@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from chromium import launch
 
 from pih_drake.study.__main__ import main
 from pih_drake.study.rundir import RunDir
@@ -13,22 +14,12 @@ pytestmark = pytest.mark.skipif(
     importlib.util.find_spec("pih_drake.sim") is None, reason="needs the Drake simulator"
 )
 
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-]
-
 
 def _open_in_chromium(path: Path) -> list:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        browser = launch(p)
         page = browser.new_page()
         errors = []
         page.on("pageerror", lambda e: errors.append(str(e)))
