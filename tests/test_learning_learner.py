@@ -8,8 +8,10 @@ from pih_drake.learning import (
     WilsonRepresentation,
     consideration_mask,
 )
+from pih_drake.learning.adaptive import AdaptiveKDERepresentation
 from pih_drake.learning.binomial import wilson_interval
 from pih_drake.learning.history import figure4_metrics, rolling_success
+from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 from pih_drake.params import GridAxis, ParameterError, ParameterGrid
 from pih_drake.surrogate import SurrogateSimulator, full_points
 
@@ -131,8 +133,14 @@ def _drive(learner, sim_points, surrogate, start, iters):
 
 @pytest.mark.parametrize(
     "rep",
-    [KDERepresentation, WilsonRepresentation, lambda: KDERepresentation(interval="wilson")],
-    ids=["kde", "wilson", "kde-wilson-interval"],
+    [
+        KDERepresentation,
+        WilsonRepresentation,
+        lambda: KDERepresentation(interval="wilson"),
+        WilsonKDERepresentation,
+        lambda: AdaptiveKDERepresentation(scales=(0.5, 1.0)),
+    ],
+    ids=["kde", "wilson", "kde-wilson-interval", "wilson-kde", "adaptive-kde"],
 )
 def test_seeded_runs_are_identical_and_save_load_continues_identically(rep, tmp_path):
     g = ParameterGrid.paper()

@@ -193,13 +193,21 @@ class Representation:
 
 def representation_from_config(cfg: dict) -> Representation:
     """Rebuild an (unbound) representation from :meth:`Representation.config`."""
+    from pih_drake.learning.adaptive import AdaptiveKDERepresentation
     from pih_drake.learning.kde import KDERepresentation
     from pih_drake.learning.naive import NormalApproxRepresentation
     from pih_drake.learning.wilson import WilsonRepresentation
+    from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 
     kinds = {
         cls.kind: cls
-        for cls in (KDERepresentation, WilsonRepresentation, NormalApproxRepresentation)
+        for cls in (
+            KDERepresentation,
+            WilsonRepresentation,
+            NormalApproxRepresentation,
+            WilsonKDERepresentation,
+            AdaptiveKDERepresentation,
+        )
     }
     cfg = dict(cfg)
     kind = cfg.pop("kind", None)
