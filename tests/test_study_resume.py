@@ -19,6 +19,10 @@ from pih_drake.study.runner import load_learn_state
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: Command-line flags for a quiet in-process run.
+INLINE = ["--executor", "inline", "--no-progress"]
+
+
 def _study(tmp_path: Path, **over) -> Path:
     cfg = {
         "name": "resume",
@@ -144,7 +148,7 @@ def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path
 
     study = _study(tmp_path, iterations=90)
     ref, run = tmp_path / "ref", tmp_path / "run"
-    over = ["--executor", "inline", "--no-progress", "--batch-size", "3"]
+    over = [*INLINE, "--batch-size", "3"]
     data = yaml.safe_load(study.read_text())
     data["learner"]["lookahead"] = lookahead
     study.write_text(yaml.safe_dump(data))
@@ -173,33 +177,18 @@ def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):
     study = _study(tmp_path, iterations=40)
     run = tmp_path / "run"
-    assert (
-        main(
-            [
-                "learn",
-                "--config",
-                str(study),
-                "--executor",
-                "inline",
-                "--out",
-                str(run),
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    assert main(["learn", "--config", str(study), "--out", str(run), *INLINE]) == 0
     before = (run / "learn.jsonl").read_bytes()
-    assert main(["learn", "--resume", str(run), "--executor", "inline", "--no-progress"]) == 0
+    assert main(["learn", "--resume", str(run), *INLINE]) == 0
     assert (run / "learn.jsonl").read_bytes() == before
 
 
 def test_resume_with_more_iterations_extends_the_run(tmp_path):
     study = _study(tmp_path, iterations=40)
     run = tmp_path / "run"
-    args = ["--executor", "inline", "--no-progress"]
-    assert main(["learn", "--config", str(study), "--out", str(run), *args]) == 0
+    assert main(["learn", "--config", str(study), "--out", str(run), *INLINE]) == 0
     first = _key_rows(run)
-    assert main(["learn", "--resume", str(run), "--iterations", "80", *args]) == 0
+    assert main(["learn", "--resume", str(run), "--iterations", "80", *INLINE]) == 0
     rows = _key_rows(run)
     assert rows[:40] == first and [r[0] for r in rows] == list(range(80))
     assert yaml.safe_load((run / "config.yaml").read_text())["iterations"] == 80
@@ -209,21 +198,7 @@ def test_resume_with_more_iterations_extends_the_run(tmp_path):
 def test_resume_refuses_a_log_that_does_not_match_the_learner(tmp_path):
     study = _study(tmp_path, iterations=40)
     run = tmp_path / "run"
-    assert (
-        main(
-            [
-                "learn",
-                "--config",
-                str(study),
-                "--executor",
-                "inline",
-                "--out",
-                str(run),
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    assert main(["learn", "--config", str(study), "--out", str(run), *INLINE]) == 0
     rows = [json.loads(line) for line in (run / "learn.jsonl").read_text().splitlines()]
     rows[5]["index"] = (rows[5]["index"] + 1) % 648  # as if the code had changed
     (run / "learn.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 import subprocess
 import sys
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from pih_drake.config import ConfigError, from_dict
-from pih_drake.kinematics import UnreachableError, fk, load_ur5
+from pih_drake.kinematics import JointLimits, UnreachableError, fk, load_ur5
 from pih_drake.params import ActionParams, ParameterError, ParameterGrid
 from pih_drake.scenario import Scenario, load_scenario
 from pih_drake.trajectory import (
@@ -423,39 +424,20 @@ def test_unreachable_path_is_a_one_line_error():
 def test_joint_speed_and_position_limits_are_enforced():
     sc = load_scenario()
     path = plan_insertion(ActionParams(0.0, 30.0, 0.0), sc)
-    slow = from_dict(
-        type(load_ur5()),
-        {
-            "dh": {
-                "d_m": [0.089159, 0, 0, 0.10915, 0.09465, 0.0823],
-                "a_m": [0, -0.425, -0.39225, 0, 0, 0],
-                "alpha_rad": [math.pi / 2, 0, 0, math.pi / 2, -math.pi / 2, 0],
-            },
-            "limits": {
-                "position_lower_rad": [-6.3] * 6,
-                "position_upper_rad": [6.3] * 6,
-                "velocity_rad_s": [0.2] * 6,
-                "effort_Nm": [1.0] * 6,
-            },
-        },
-    )
+    ur5 = load_ur5()
+
+    def with_limits(lo, hi, speed):
+        limits = JointLimits(
+            position_lower_rad=(lo,) * 6,
+            position_upper_rad=(hi,) * 6,
+            velocity_rad_s=(speed,) * 6,
+            effort_Nm=(1.0,) * 6,
+        )
+        return dataclasses.replace(ur5, limits=limits)
+
+    slow = with_limits(-6.3, 6.3, 0.2)
     with pytest.raises(UnreachableError, match=r"joint \d speed .* exceeds its limit 0.200 rad/s"):
         joint_path(path, sc, kin=slow)
-    narrow = from_dict(
-        type(load_ur5()),
-        {
-            "dh": {
-                "d_m": [0.089159, 0, 0, 0.10915, 0.09465, 0.0823],
-                "a_m": [0, -0.425, -0.39225, 0, 0, 0],
-                "alpha_rad": [math.pi / 2, 0, 0, math.pi / 2, -math.pi / 2, 0],
-            },
-            "limits": {
-                "position_lower_rad": [-1.0] * 6,
-                "position_upper_rad": [1.0] * 6,
-                "velocity_rad_s": [3.0] * 6,
-                "effort_Nm": [1.0] * 6,
-            },
-        },
-    )
+    narrow = with_limits(-1.0, 1.0, 3.0)
     with pytest.raises(UnreachableError, match=r"joint 1 at 2.\d+ rad leaves its limits"):
         joint_path(path, sc, kin=narrow)

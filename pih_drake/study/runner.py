@@ -390,6 +390,16 @@ def naive_keys(grid: ParameterGrid, points, repeats: int) -> list[tuple[int, int
     return [(p, r) for r in range(repeats) for p in pts]
 
 
+def _point_rep_fields(key) -> dict:
+    """Log fields of a (grid point, repetition) key."""
+    return {"index": key[0], "rep": key[1]}
+
+
+def _point_rep_key(row) -> tuple:
+    """The (grid point, repetition) key of a logged row."""
+    return (row["index"], row["rep"])
+
+
 def run_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool = True):
     grid = cfg.grid.build()
     keys = naive_keys(grid, cfg.naive.points, cfg.naive.repeats)
@@ -398,8 +408,8 @@ def run_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool 
         "naive",
         keys,
         _grid_task(cfg, grid, "naive"),
-        lambda k: {"index": k[0], "rep": k[1]},
-        lambda r: (r["index"], r["rep"]),
+        _point_rep_fields,
+        _point_rep_key,
         executor,
         cfg.naive.batch_size,
         progress,
@@ -426,8 +436,8 @@ def run_resample(
         "resample",
         keys,
         _grid_task(cfg, grid, "resample"),
-        lambda k: {"index": k[0], "rep": k[1]},
-        lambda r: (r["index"], r["rep"]),
+        _point_rep_fields,
+        _point_rep_key,
         executor,
         max(8, 4 * executor.workers),
         progress,
