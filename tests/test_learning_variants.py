@@ -1,6 +1,8 @@
 """Beyond the paper: Wilson-score KDE, ICI adaptive bandwidth, batch-aware selection,
 online CV bandwidth."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -320,3 +322,31 @@ def test_online_cv_runs_are_seeded_and_need_a_bandwidth():
     assert a.bandwidth_history == b.bandwidth_history
     with pytest.raises(ParameterError, match="bandwidth"):
         OnlineCVLearner(grid3(), WilsonRepresentation())
+
+
+def test_online_cv_save_load_keeps_the_schedule_and_continues_identically(tmp_path):
+    g = grid3()
+    truth = np.where(g.multi_index(np.arange(len(g)))[:, 0] < 4, 0.95, 0.1)
+
+    def drive(learner, sim, steps):
+        for _ in range(steps):
+            i = learner.ask()
+            learner.tell(i, bool(sim.random() < truth[i]))
+
+    a = OnlineCVLearner(g, KDERepresentation(bandwidth=(0.5, 2.0, 15.0)), rng=5, first=60)
+    sim_a = np.random.default_rng(105)
+    drive(a, sim_a, 90)  # after the first re-selection (60), before the second (120)
+    b = EliminationLearner.load(a.save(tmp_path / "cv.npz"))
+    assert type(b) is OnlineCVLearner
+    assert b.bandwidth_history == a.bandwidth_history
+    assert b.representation.bandwidth == a.representation.bandwidth
+    sim_b = copy.deepcopy(sim_a)
+    drive(a, sim_a, 60)
+    drive(b, sim_b, 60)
+    assert [n for n, _ in b.bandwidth_history] == [60, 120]
+    assert b.bandwidth_history == a.bandwidth_history
+    np.testing.assert_array_equal(a.history.index, b.history.index)
+    for x, y in zip(a.estimate(), b.estimate()):
+        np.testing.assert_array_equal(x, y)
+    with pytest.raises(ParameterError, match="saved state is a OnlineCVLearner"):
+        BatchAwareLearner.from_state(a.state_dict())

@@ -37,6 +37,12 @@ __all__ = [
 # the learner, not its default.
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation  # noqa: E402
 from pih_drake.learning.batch import BatchAwareLearner  # noqa: E402
+from pih_drake.learning.online_cv import OnlineCVLearner  # noqa: E402
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation  # noqa: E402
 
-__all__ += ["AdaptiveKDERepresentation", "BatchAwareLearner", "WilsonKDERepresentation"]
+__all__ += [
+    "AdaptiveKDERepresentation",
+    "BatchAwareLearner",
+    "OnlineCVLearner",
+    "WilsonKDERepresentation",
+]

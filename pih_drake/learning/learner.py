@@ -74,6 +74,13 @@ class EliminationLearner:
         >>> i = learner.ask(); learner.tell(i, simulate(grid.params(i), seed))
     """
 
+    #: Learner classes by name, for :meth:`from_state` (subclasses register themselves).
+    _classes: dict[str, type] = {}
+
+    def __init_subclass__(cls, **kw) -> None:
+        super().__init_subclass__(**kw)
+        EliminationLearner._classes[cls.__name__] = cls
+
     def __init__(
         self, grid: ParameterGrid, representation: Representation, rng: Any = None
     ) -> None:
@@ -160,10 +167,19 @@ class EliminationLearner:
         return self._history
 
     # --- state -----------------------------------------------------------------------------
+    def learner_state(self) -> dict:
+        """JSON-able state of a subclass beyond representation, history and rng."""
+        return {}
+
+    def load_learner_state(self, state: dict) -> None:
+        """Restore what :meth:`learner_state` returned."""
+
     def state_dict(self) -> dict:
         """Everything needed to continue identically: ``{"meta": json-able, "arrays": ...}``."""
         meta = {
             "format": "pih_drake.EliminationLearner/1",
+            "class": type(self).__name__,
+            "learner": self.learner_state(),
             "grid": self.grid.to_config(),
             "representation": self.representation.config(),
             "rng": _rng_state(self.rng),
@@ -174,16 +190,23 @@ class EliminationLearner:
 
     @classmethod
     def from_state(cls, state: dict) -> EliminationLearner:
-        """Rebuild a learner from :meth:`state_dict` output."""
+        """Rebuild a learner from :meth:`state_dict` output, as the class that saved it."""
         meta = state["meta"]
         if meta.get("format") != "pih_drake.EliminationLearner/1":
             raise ParameterError(f"unknown learner state format {meta.get('format')!r}")
+        name = meta.get("class", "EliminationLearner")
+        saved_cls = EliminationLearner._classes.get(name)
+        if saved_cls is None:
+            raise ParameterError(f"unknown learner class {name!r} in the saved state")
+        if not issubclass(saved_cls, cls):
+            raise ParameterError(f"the saved state is a {name}, not a {cls.__name__}")
         grid = ParameterGrid.from_config(meta["grid"]["axes"], meta["grid"]["fixed"])
         rep = representation_from_config(meta["representation"]).bind(grid)
         arrays = state["arrays"]
         rep.load_state_arrays({k[4:]: v for k, v in arrays.items() if k.startswith("rep_")})
-        learner = cls(grid, rep, rng=_rng_from_state(meta["rng"]))
+        learner = saved_cls(grid, rep, rng=_rng_from_state(meta["rng"]))
         learner._history = History.from_arrays(arrays)
+        learner.load_learner_state(meta.get("learner", {}))
         return learner
 
     def save(self, path: str | Path) -> Path:
@@ -201,6 +224,9 @@ class EliminationLearner:
             arrays = {k: z[k] for k in z.files if k != "meta"}
             meta = json.loads(str(z["meta"]))
         return cls.from_state({"meta": meta, "arrays": arrays})
+
+
+EliminationLearner._classes["EliminationLearner"] = EliminationLearner
 
 
 def _rng_state(rng: np.random.Generator) -> dict:

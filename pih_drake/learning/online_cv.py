@@ -53,6 +53,20 @@ class OnlineCVLearner(EliminationLearner):
             self._next *= 2
             self._reselect()
 
+    def learner_state(self) -> dict:
+        return {
+            "next": self._next,
+            "max_sweeps": self.max_sweeps,
+            "bandwidth_history": [[n, list(h)] for n, h in self.bandwidth_history],
+        }
+
+    def load_learner_state(self, state: dict) -> None:
+        self._next = int(state["next"])
+        self.max_sweeps = int(state["max_sweeps"])
+        self.bandwidth_history = [
+            (int(n), tuple(float(v) for v in h)) for n, h in state["bandwidth_history"]
+        ]
+
     def _reselect(self) -> None:
         rep = self.representation
         h0 = [float(v) for v in np.atleast_1d(rep.bandwidth)]
