@@ -37,6 +37,21 @@ def _run(capsys, argv):
         ({"learner": {"representation": "gp"}}, "learner.representation must be one of"),
         ({"learner": {"bandwidth": [0.2, 0.9]}}, "learner.bandwidth must have 3 values"),
         ({"learner": {"bandwidth": [0.2, -0.9, 8]}}, "learner.bandwidth values must be > 0"),
+        (
+            {"learner": {"representation": "wilson", "bandwidth_selection": "online_cv"}},
+            "learner.bandwidth_selection online_cv needs learner.representation one of",
+        ),
+        ({"learner": {"bandwidth_selection": "cv"}}, "learner.bandwidth_selection must be one"),
+        ({"learner": {"cv_first": 5}}, "learner.cv_first must be in [10,"),
+        ({"learner": {"adaptive_scales": [1, 0.5]}}, "learner.adaptive_scales must be 1 to 8"),
+        (
+            {"learner": {"representation": "naive", "selection": "batch_aware"}},
+            "learner.selection batch_aware needs an elimination learner",
+        ),
+        (
+            {"learner": {"selection": "batch_aware", "bandwidth_selection": "online_cv"}},
+            "learner.selection batch_aware works with learner.bandwidth_selection fixed only",
+        ),
         ({"execution": {"workers": 0}}, "execution.workers must be in [1, 256]"),
         ({"execution": {"executor": "dask"}}, "execution.scheduler is required"),
         ({"simulator": {"perturbation": {"sigma_mm": -1}}}, "perturbation.sigma_mm must be in"),

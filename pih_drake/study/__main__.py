@@ -62,7 +62,9 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
     p.add_argument("--seed", type=int, metavar="S", help="study seed")
     if learn:
         p.add_argument("--iterations", type=int, metavar="N", help="simulations to learn from")
-        p.add_argument("--representation", choices=("kde", "wilson", "naive"))
+        p.add_argument(
+            "--representation", choices=("kde", "wilson", "naive", "wilson_kde", "adaptive")
+        )
         p.add_argument("--batch-size", type=int, metavar="N", help="points per learner round")
     _add_exec_options(p)
     p.add_argument("--simulator", choices=("drake", "surrogate"), help="simulator backend")

@@ -61,15 +61,32 @@ class GridConfig:
         return ParameterGrid.from_config([to_dict(a) for a in self.axes], self.fixed)
 
 
+#: Representations with a kernel bandwidth (online CV applies to them).
+KERNEL_REPRESENTATIONS = ("kde", "wilson_kde", "adaptive")
+
+
 @dataclass(frozen=True)
 class LearnerConfig:
     """The online learner (paper sections 3-4).
 
     Attributes:
         representation: ``kde`` (Nadaraya-Watson with CI, the paper's method), ``wilson``
-            (Wilson score per point) or ``naive`` (binomial mean, normal CI).
+            (Wilson score per point), ``naive`` (binomial mean, normal CI; the naive
+            sweep), ``wilson_kde`` (kernel-weighted Wilson score interval, never
+            zero-width) or ``adaptive`` (Wilson-KDE at ``adaptive_scales`` x the bandwidth,
+            chosen per point by intersecting confidence intervals).
         bandwidth: KDE kernel standard deviations per grid axis, in the axis units
-            (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg).
+            (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg); the start value when
+            ``bandwidth_selection`` is ``online_cv``.
+        bandwidth_selection: ``fixed`` (the paper: ``bandwidth`` throughout) or
+            ``online_cv`` (leave-one-out CV on the learner's own outcomes after
+            ``cv_first``, 2 ``cv_first``, 4 ``cv_first`` ... outcomes; KDE family only).
+        cv_first: outcomes before the first online re-selection of the bandwidth.
+        adaptive_scales: bandwidth multipliers of the ``adaptive`` representation,
+            strictly increasing (default 0.5 and 1: it may only narrow the kernel).
+        selection: ``weighted`` (the paper: a batch is a width-weighted draw without
+            replacement) or ``batch_aware`` (each pick of a batch lowers the widths its
+            outcome would lower before the next pick; for many parallel workers).
         z: confidence quantile of the intervals (1.96 = 95 %).
         batch_size: outcomes per learner round (``ask(batch_size)``). ``null`` resolves to
             twice ``execution.workers`` when the run starts and is then frozen into the run's
@@ -83,8 +100,12 @@ class LearnerConfig:
         checkpoint_every: write the learner checkpoint every this many batches.
     """
 
-    representation: Literal["kde", "wilson", "naive"] = "kde"
+    representation: Literal["kde", "wilson", "naive", "wilson_kde", "adaptive"] = "kde"
     bandwidth: tuple[float, ...] = (0.20, 0.93, 8.18)
+    bandwidth_selection: Literal["fixed", "online_cv"] = "fixed"
+    cv_first: int = 500
+    adaptive_scales: tuple[float, ...] = (0.5, 1.0)
+    selection: Literal["weighted", "batch_aware"] = "weighted"
     z: float = 1.96
     batch_size: int | None = None
     lookahead: int = 1
@@ -97,6 +118,34 @@ class LearnerConfig:
             f"learner.bandwidth values must be > 0, got {list(self.bandwidth)}",
         )
         _require(0 < self.z <= 10, f"learner.z must be in (0, 10], got {self.z}")
+        kernel = self.representation in KERNEL_REPRESENTATIONS
+        _require(
+            self.bandwidth_selection == "fixed" or kernel,
+            "learner.bandwidth_selection online_cv needs learner.representation one of"
+            f" {', '.join(KERNEL_REPRESENTATIONS)}, got {self.representation}",
+        )
+        _require(
+            10 <= self.cv_first <= 10**7,
+            f"learner.cv_first must be in [10, 10000000], got {self.cv_first}",
+        )
+        sc = self.adaptive_scales
+        _require(
+            1 <= len(sc) <= 8
+            and all(0 < v <= 100 for v in sc)
+            and all(b > a for a, b in zip(sc, sc[1:])),
+            "learner.adaptive_scales must be 1 to 8 strictly increasing values in (0, 100],"
+            f" got {list(sc)}",
+        )
+        _require(
+            self.selection == "weighted" or self.representation != "naive",
+            "learner.selection batch_aware needs an elimination learner"
+            " (learner.representation not naive)",
+        )
+        _require(
+            self.selection == "weighted" or self.bandwidth_selection == "fixed",
+            "learner.selection batch_aware works with learner.bandwidth_selection fixed only,"
+            " got online_cv",
+        )
         _require(
             self.batch_size is None or 1 <= self.batch_size <= 10000,
             f"learner.batch_size must be in [1, 10000] or null, got {self.batch_size}",

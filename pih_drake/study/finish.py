@@ -17,7 +17,7 @@ import numpy as np
 
 from pih_drake.params import PARAM_NAMES, ParameterGrid
 from pih_drake.study import learners, plots
-from pih_drake.study.config import StudyConfig
+from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
 from pih_drake.study.rundir import RunDir, atomic_write_text
 from pih_drake.study.runner import binomial_ci, load_learn_state, run_resample
 
@@ -211,6 +211,24 @@ def _pct(p: float) -> str:
     return "n/a" if p != p else f"{100 * p:.1f}"
 
 
+def learner_summary(lc, learner) -> str:
+    """One line on the learner of a run: representation, bandwidth and how it was chosen."""
+    text = f"{lc.representation.upper()} representation"
+    if lc.representation in KERNEL_REPRESENTATIONS:
+        text += f", bandwidth {list(lc.bandwidth)}"
+        if lc.representation == "adaptive":
+            text += f" x {list(lc.adaptive_scales)}"
+        history = getattr(learner, "bandwidth_history", None)
+        if lc.bandwidth_selection == "online_cv":
+            text += f" re-selected by CV online after {lc.cv_first}, 2x, 4x ... outcomes"
+            if history:
+                steps = "; ".join(f"{n}: [{', '.join(f'{v:.3g}' for v in h)}]" for n, h in history)
+                text += f" (outcomes: bandwidth {steps})"
+    if lc.selection == "batch_aware":
+        text += ", batch-aware selection"
+    return text
+
+
 def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
     """(Re)build a run's report.md, tables and figures from its files."""
     kind = run.kind
@@ -270,12 +288,7 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         "",
         "## What was run",
         "",
-        f"- Learner: {rep} representation"
-        + (
-            f", bandwidth {list(cfg.learner.bandwidth)}"
-            if cfg.learner.representation == "kde"
-            else ""
-        )
+        f"- Learner: {learner_summary(cfg.learner, learner)}"
         + f", z = {cfg.learner.z}, {cfg.learner.batch_size} points per round.",
         f"- Grid: {' x '.join(str(a.steps) for a in grid.axes)} = {len(grid)} points over "
         + ", ".join(f"{a.name} [{a.lo:g}, {a.hi:g}]" for a in grid.axes)

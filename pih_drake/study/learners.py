@@ -12,9 +12,11 @@ from pih_drake.study.seeds import stage_rng
 def make_learner(cfg: StudyConfig, grid: ParameterGrid):
     """A fresh learner, seeded from the study seed (its own stream).
 
-    ``kde`` and ``wilson`` are the paper's elimination learner with that representation;
     ``naive`` is the naive sweep (every point in turn, random order) with binomial
-    estimates, under the same interface.
+    estimates, under the same interface. The others are the paper's elimination learner
+    with that representation, re-selecting its bandwidth online
+    (``bandwidth_selection: online_cv``) or choosing batches batch-aware
+    (``selection: batch_aware``) if the config says so.
     """
     from pih_drake import learning
 
@@ -22,10 +24,19 @@ def make_learner(cfg: StudyConfig, grid: ParameterGrid):
     rng = stage_rng(cfg.seed, "learner")
     if lc.representation == "naive":
         return learning.NaiveSampling(grid, rng=rng, z=lc.z)
+    h = tuple(lc.bandwidth)
     if lc.representation == "kde":
-        rep = learning.KDERepresentation(bandwidth=tuple(lc.bandwidth), z=lc.z)
+        rep = learning.KDERepresentation(bandwidth=h, z=lc.z)
+    elif lc.representation == "wilson_kde":
+        rep = learning.WilsonKDERepresentation(bandwidth=h, z=lc.z)
+    elif lc.representation == "adaptive":
+        rep = learning.AdaptiveKDERepresentation(bandwidth=h, scales=lc.adaptive_scales, z=lc.z)
     else:
         rep = learning.WilsonRepresentation(z=lc.z)
+    if lc.bandwidth_selection == "online_cv":
+        return learning.OnlineCVLearner(grid, rep, rng=rng, first=lc.cv_first)
+    if lc.selection == "batch_aware":
+        return learning.BatchAwareLearner(grid, rep, rng=rng)
     return learning.EliminationLearner(grid, rep, rng=rng)
 
 

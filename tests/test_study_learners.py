@@ -1,0 +1,127 @@
+"""The study config chooses the learner: representation, bandwidth selection, batch rule."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pih_drake import learning
+from pih_drake.study.__main__ import main
+from pih_drake.study.config import config_from_data
+from pih_drake.study.executors import InlineExecutor
+from pih_drake.study.learners import make_learner
+from pih_drake.study.rundir import RunDir
+from pih_drake.study.runner import load_learn_state, run_learn
+from pih_drake.study.simulators import SimSpec
+
+FAST = ["--executor", "inline", "--no-progress"]
+
+
+@pytest.mark.parametrize(
+    ("learner", "cls", "rep"),
+    [
+        ({}, learning.EliminationLearner, learning.KDERepresentation),
+        ({"representation": "wilson"}, learning.EliminationLearner, learning.WilsonRepresentation),
+        (
+            {"representation": "wilson_kde"},
+            learning.EliminationLearner,
+            learning.WilsonKDERepresentation,
+        ),
+        (
+            {"representation": "adaptive", "adaptive_scales": [0.5, 1, 2]},
+            learning.EliminationLearner,
+            learning.AdaptiveKDERepresentation,
+        ),
+        (
+            {"bandwidth_selection": "online_cv", "cv_first": 40},
+            learning.OnlineCVLearner,
+            learning.KDERepresentation,
+        ),
+        (
+            {"representation": "wilson_kde", "selection": "batch_aware"},
+            learning.BatchAwareLearner,
+            learning.WilsonKDERepresentation,
+        ),
+    ],
+)
+def test_learner_config_builds_the_learner_it_names(learner, cls, rep):
+    cfg = config_from_data({"learner": {"bandwidth": [0.3, 1.0, 9.0], **learner}})
+    built = make_learner(cfg, cfg.grid.build())
+    assert type(built) is cls and type(built.representation) is rep
+    if rep is not learning.WilsonRepresentation:
+        assert built.representation.bandwidth == (0.3, 1.0, 9.0)
+    if rep is learning.AdaptiveKDERepresentation:
+        assert built.representation.scales == (0.5, 1.0, 2.0)
+    if cls is learning.OnlineCVLearner:
+        assert built._next == 40
+    # seeded: the same config asks the same first batch
+    again = make_learner(cfg, cfg.grid.build())
+    assert built.ask(6).tolist() == again.ask(6).tolist()
+
+
+def test_naive_representation_is_the_naive_sweep():
+    cfg = config_from_data({"learner": {"representation": "naive"}})
+    assert type(make_learner(cfg, cfg.grid.build())) is learning.NaiveSampling
+
+
+def test_online_cv_study_reports_its_bandwidths_and_resumes_identically(tmp_path):
+    data = {
+        "seed": 4,
+        "iterations": 120,
+        "grid": {
+            "axes": [
+                {"name": "x_mm", "lo": -5, "hi": 5, "steps": 18},
+                {"name": "theta_deg", "lo": 0, "hi": 30, "steps": 12},
+                {"name": "phi_deg", "lo": 0, "hi": 45, "steps": 3},
+            ]
+        },
+        "learner": {
+            "bandwidth": [0.39, 1.82, 15.0],
+            "bandwidth_selection": "online_cv",
+            "cv_first": 25,
+            "batch_size": 4,
+            "checkpoint_every": 3,
+        },
+        "simulator": {"backend": "surrogate"},
+        "resample": {"candidates": 2, "repeats": 3},
+        "report": {"replays": False},
+    }
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(data))
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    assert main(["learn", "--config", str(study), "--out", str(ref), *FAST]) == 0
+    # the same run interrupted twice (before and after the first re-selection), then resumed
+    assert (
+        main(["learn", "--config", str(study), "--out", str(run), "--iterations", "1", *FAST]) == 0
+    )
+    (run / "learn.jsonl").unlink()  # start over in the same folder, stopping mid-way instead
+    (run / "learn.ckpt").unlink()
+    opened, cfg = RunDir.open(run)
+    cfg = dataclasses.replace(cfg, iterations=120)
+    for stop in (5, 4, 100):  # 5 batches (20 outcomes), 4 more (checkpoint at 6), finish
+        run_learn(
+            opened,
+            cfg,
+            InlineExecutor(SimSpec("surrogate")),
+            progress=False,
+            stop_after_batches=stop,
+        )
+
+    def rows(d: Path):
+        return [(r["index"], r["seed"], r["success"]) for r in RunDir(d).log("learn").read()]
+
+    assert rows(run) == rows(ref) and len(rows(ref)) == 120
+    learners = []
+    for d in (ref, run):
+        opened, cfg = RunDir.open(d)
+        learners.append(load_learn_state(opened, cfg, cfg.grid.build())[0])
+    a, b = learners
+    assert [n for n, _ in a.bandwidth_history] == [28, 52, 100]  # first batch >= 25, 50, 100
+    assert b.bandwidth_history == a.bandwidth_history
+    np.testing.assert_array_equal(a.estimate()[1], b.estimate()[1])
+    report = (ref / "report.md").read_text()
+    assert [n for n, _ in b.bandwidth_history] == [28, 52, 100]
+    assert "re-selected by CV online after 25" in report
+    assert "100: [" in report
