@@ -206,3 +206,35 @@ def test_resume_refuses_a_log_that_does_not_match_the_learner(tmp_path):
     opened, cfg = RunDir.open(run)
     with pytest.raises(RunDirError, match="other points than logged"):
         load_learn_state(opened, cfg, cfg.grid.build())
+
+
+def test_sigkilled_naive_run_resumes_without_losing_or_repeating_episodes(tmp_path):
+    study = _study(tmp_path, naive={"repeats": 2, "batch_size": 16})
+    key = lambda r: (r["index"], r["rep"], r["seed"], r["success"])  # noqa: E731
+    ref = tmp_path / "ref"
+    assert main(["naive", "--config", str(study), "--out", str(ref), *INLINE]) == 0
+    ref_rows = sorted(map(key, RunDir(ref).log("naive").read()))
+    assert len(ref_rows) == 2 * 18 * 12 * 3
+
+    run = tmp_path / "killed"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "pih_drake.study", "naive"]
+    proc = subprocess.Popen(
+        [*cmd, "--config", str(study), "--out", str(run), "--no-progress"], env=env, cwd=ROOT
+    )
+    deadline = time.monotonic() + 60
+    while _lines(run / "naive.jsonl") < 300 and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    n_killed = _lines(run / "naive.jsonl")
+    assert 300 <= n_killed < len(ref_rows)
+    with open(run / "naive.jsonl", "ab") as f:  # torn last write
+        f.write(b'{"sample": 5, "ind')
+    done = subprocess.run([*cmd, "--resume", str(run), "--no-progress"], env=env, cwd=ROOT)
+    assert done.returncode == 0
+    rows = RunDir(run).log("naive").read()
+    assert sorted(map(key, rows)) == ref_rows  # nothing lost, nothing run twice
+    assert (run / "naive.csv").read_text() == (ref / "naive.csv").read_text()
