@@ -1,5 +1,7 @@
 # The paper's study (Sorensen et al., ICINCO 2016, section 6.1): KDE online learning on the
-# 35 x 23 x 5 grid, 3000 iterations, then 10 candidates re-sampled 500 times each.
+# 35 x 23 x 5 grid, 3000 iterations, then 10 candidates re-sampled 500 times each. The KDE
+# bandwidth is re-selected online by CV (pih_drake's default, docs/compare_learners.md); add
+# --bandwidth-selection fixed to run the paper's method exactly.
 # Run it with:  python -m pih_drake.study learn            (this file is the default)
 # Every key is optional; the values below are the defaults unless marked otherwise.
 name: paper
@@ -14,8 +16,11 @@ grid:                            # paper section 5.3.2: 1.5 kernel SDs between p
   fixed: {y_mm: 10.0}            # rotation point 10 mm behind the end face
 
 learner:
-  representation: kde            # kde | wilson | naive
-  bandwidth: [0.20, 0.93, 8.18]  # kernel SDs in mm, deg, deg (paper equation 11)
+  representation: kde            # kde | wilson | naive | wilson_kde | adaptive
+  bandwidth: [0.20, 0.93, 8.18]  # kernel SDs in mm, deg, deg (paper equation 11); the start value
+  bandwidth_selection: online_cv # re-selected by CV on the learner's own outcomes after
+  cv_first: 500                  #   500, 1000, 2000 ...; fixed = the paper's method exactly
+  selection: weighted            # weighted (paper) | batch_aware (many workers; with fixed only)
   z: 1.96                        # 95 % intervals
   batch_size: null               # points per learner round; null = 2 x workers (frozen at start)
   lookahead: 1                   # 1: next round queued while one runs (busy workers); 0: strict

@@ -37,10 +37,6 @@ def _run(capsys, argv):
         ({"learner": {"representation": "gp"}}, "learner.representation must be one of"),
         ({"learner": {"bandwidth": [0.2, 0.9]}}, "learner.bandwidth must have 3 values"),
         ({"learner": {"bandwidth": [0.2, -0.9, 8]}}, "learner.bandwidth values must be > 0"),
-        (
-            {"learner": {"representation": "wilson", "bandwidth_selection": "online_cv"}},
-            "learner.bandwidth_selection online_cv needs learner.representation one of",
-        ),
         ({"learner": {"bandwidth_selection": "cv"}}, "learner.bandwidth_selection must be one"),
         ({"learner": {"cv_first": 5}}, "learner.cv_first must be in [10,"),
         ({"learner": {"adaptive_scales": [1, 0.5]}}, "learner.adaptive_scales must be 1 to 8"),

@@ -22,25 +22,29 @@ FAST = ["--executor", "inline", "--no-progress"]
 @pytest.mark.parametrize(
     ("learner", "cls", "rep"),
     [
-        ({}, learning.EliminationLearner, learning.KDERepresentation),
+        ({}, learning.OnlineCVLearner, learning.KDERepresentation),
+        (
+            {"bandwidth_selection": "fixed"},
+            learning.EliminationLearner,
+            learning.KDERepresentation,
+        ),
         ({"representation": "wilson"}, learning.EliminationLearner, learning.WilsonRepresentation),
         (
-            {"representation": "wilson_kde"},
+            {"representation": "wilson_kde", "bandwidth_selection": "fixed"},
             learning.EliminationLearner,
             learning.WilsonKDERepresentation,
         ),
         (
-            {"representation": "adaptive", "adaptive_scales": [0.5, 1, 2]},
-            learning.EliminationLearner,
+            {"representation": "adaptive", "adaptive_scales": [0.5, 1, 2], "cv_first": 40},
+            learning.OnlineCVLearner,
             learning.AdaptiveKDERepresentation,
         ),
         (
-            {"bandwidth_selection": "online_cv", "cv_first": 40},
-            learning.OnlineCVLearner,
-            learning.KDERepresentation,
-        ),
-        (
-            {"representation": "wilson_kde", "selection": "batch_aware"},
+            {
+                "representation": "wilson_kde",
+                "selection": "batch_aware",
+                "bandwidth_selection": "fixed",
+            },
             learning.BatchAwareLearner,
             learning.WilsonKDERepresentation,
         ),
@@ -55,7 +59,7 @@ def test_learner_config_builds_the_learner_it_names(learner, cls, rep):
     if rep is learning.AdaptiveKDERepresentation:
         assert built.representation.scales == (0.5, 1.0, 2.0)
     if cls is learning.OnlineCVLearner:
-        assert built._next == 40
+        assert built._next == learner.get("cv_first", 500)
     # seeded: the same config asks the same first batch
     again = make_learner(cfg, cfg.grid.build())
     assert built.ask(6).tolist() == again.ask(6).tolist()
@@ -64,6 +68,20 @@ def test_learner_config_builds_the_learner_it_names(learner, cls, rep):
 def test_naive_representation_is_the_naive_sweep():
     cfg = config_from_data({"learner": {"representation": "naive"}})
     assert type(make_learner(cfg, cfg.grid.build())) is learning.NaiveSampling
+
+
+def test_a_run_directory_from_before_the_option_keeps_its_fixed_bandwidth(tmp_path):
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump({"iterations": 8, "simulator": {"backend": "surrogate"}}))
+    run = tmp_path / "run"
+    assert (
+        main(["learn", "--config", str(study), "--out", str(run), "--iterations", "1", *FAST]) == 0
+    )
+    assert RunDir.open(run)[1].learner.bandwidth_selection == "online_cv"  # the new default
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    del resolved["learner"]["bandwidth_selection"]  # as written by an older pih_drake
+    (run / "config.yaml").write_text(yaml.safe_dump(resolved))
+    assert RunDir.open(run)[1].learner.bandwidth_selection == "fixed"
 
 
 def test_online_cv_study_reports_its_bandwidths_and_resumes_identically(tmp_path):

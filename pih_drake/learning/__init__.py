@@ -33,8 +33,8 @@ __all__ = [
     "wilson_interval",
 ]
 
-# Beyond the paper (benchmarks/compare_learners.py, docs/compare_learners.md): options of
-# the learner, not its default.
+# Beyond the paper (benchmarks/compare_learners.py, docs/compare_learners.md). The study
+# default is OnlineCVLearner with the KDE representation; the others are options.
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation  # noqa: E402
 from pih_drake.learning.batch import BatchAwareLearner  # noqa: E402
 from pih_drake.learning.online_cv import OnlineCVLearner  # noqa: E402

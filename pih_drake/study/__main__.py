@@ -47,6 +47,7 @@ OVERRIDES = {
     "executor": "execution.executor",
     "scheduler": "execution.scheduler",
     "representation": "learner.representation",
+    "bandwidth_selection": "learner.bandwidth_selection",
     "batch_size": "learner.batch_size",
     "simulator": "simulator.backend",
     "out": "output.run_dir",
@@ -64,6 +65,11 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
         p.add_argument("--iterations", type=int, metavar="N", help="simulations to learn from")
         p.add_argument(
             "--representation", choices=("kde", "wilson", "naive", "wilson_kde", "adaptive")
+        )
+        p.add_argument(
+            "--bandwidth-selection",
+            choices=("online_cv", "fixed"),
+            help="online_cv (default) or fixed (the paper's method exactly)",
         )
         p.add_argument("--batch-size", type=int, metavar="N", help="points per learner round")
     _add_exec_options(p)

@@ -78,9 +78,11 @@ class LearnerConfig:
         bandwidth: KDE kernel standard deviations per grid axis, in the axis units
             (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg); the start value when
             ``bandwidth_selection`` is ``online_cv``.
-        bandwidth_selection: ``fixed`` (the paper: ``bandwidth`` throughout) or
-            ``online_cv`` (leave-one-out CV on the learner's own outcomes after
-            ``cv_first``, 2 ``cv_first``, 4 ``cv_first`` ... outcomes; KDE family only).
+        bandwidth_selection: ``online_cv`` (default: leave-one-out CV on the learner's
+            own outcomes after ``cv_first``, 2 ``cv_first``, 4 ``cv_first`` ... outcomes,
+            for the kernel representations; docs/compare_learners.md measures why) or
+            ``fixed`` (the paper's method: ``bandwidth`` throughout). The representations
+            without a bandwidth (``wilson``, ``naive``) always learn as ``fixed``.
         cv_first: outcomes before the first online re-selection of the bandwidth.
         adaptive_scales: bandwidth multipliers of the ``adaptive`` representation,
             strictly increasing (default 0.5 and 1: it may only narrow the kernel).
@@ -102,7 +104,7 @@ class LearnerConfig:
 
     representation: Literal["kde", "wilson", "naive", "wilson_kde", "adaptive"] = "kde"
     bandwidth: tuple[float, ...] = (0.20, 0.93, 8.18)
-    bandwidth_selection: Literal["fixed", "online_cv"] = "fixed"
+    bandwidth_selection: Literal["fixed", "online_cv"] = "online_cv"
     cv_first: int = 500
     adaptive_scales: tuple[float, ...] = (0.5, 1.0)
     selection: Literal["weighted", "batch_aware"] = "weighted"
@@ -118,12 +120,6 @@ class LearnerConfig:
             f"learner.bandwidth values must be > 0, got {list(self.bandwidth)}",
         )
         _require(0 < self.z <= 10, f"learner.z must be in (0, 10], got {self.z}")
-        kernel = self.representation in KERNEL_REPRESENTATIONS
-        _require(
-            self.bandwidth_selection == "fixed" or kernel,
-            "learner.bandwidth_selection online_cv needs learner.representation one of"
-            f" {', '.join(KERNEL_REPRESENTATIONS)}, got {self.representation}",
-        )
         _require(
             10 <= self.cv_first <= 10**7,
             f"learner.cv_first must be in [10, 10000000], got {self.cv_first}",
@@ -142,9 +138,17 @@ class LearnerConfig:
             " (learner.representation not naive)",
         )
         _require(
-            self.selection == "weighted" or self.bandwidth_selection == "fixed",
+            self.selection == "weighted" or not self.online_cv,
             "learner.selection batch_aware works with learner.bandwidth_selection fixed only,"
             " got online_cv",
+        )
+
+    @property
+    def online_cv(self) -> bool:
+        """Whether the bandwidth is re-selected online (kernel representations only)."""
+        return (
+            self.bandwidth_selection == "online_cv"
+            and self.representation in KERNEL_REPRESENTATIONS
         )
         _require(
             self.batch_size is None or 1 <= self.batch_size <= 10000,

@@ -219,11 +219,15 @@ def learner_summary(lc, learner) -> str:
         if lc.representation == "adaptive":
             text += f" x {list(lc.adaptive_scales)}"
         history = getattr(learner, "bandwidth_history", None)
-        if lc.bandwidth_selection == "online_cv":
+        if lc.online_cv:
             text += f" re-selected by CV online after {lc.cv_first}, 2x, 4x ... outcomes"
             if history:
                 steps = "; ".join(f"{n}: [{', '.join(f'{v:.3g}' for v in h)}]" for n, h in history)
                 text += f" (outcomes: bandwidth {steps})"
+            else:
+                text += " (not reached: the start bandwidth throughout)"
+        else:
+            text += " (fixed)"
     if lc.selection == "batch_aware":
         text += ", batch-aware selection"
     return text

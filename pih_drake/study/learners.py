@@ -33,7 +33,7 @@ def make_learner(cfg: StudyConfig, grid: ParameterGrid):
         rep = learning.AdaptiveKDERepresentation(bandwidth=h, scales=lc.adaptive_scales, z=lc.z)
     else:
         rep = learning.WilsonRepresentation(z=lc.z)
-    if lc.bandwidth_selection == "online_cv":
+    if lc.online_cv:
         return learning.OnlineCVLearner(grid, rep, rng=rng, first=lc.cv_first)
     if lc.selection == "batch_aware":
         return learning.BatchAwareLearner(grid, rep, rng=rng)

@@ -212,7 +212,11 @@ class RunDir:
         p = Path(path)
         if not (p / cls.CONFIG).is_file() or not (p / cls.META).is_file():
             raise ConfigError(f"--resume: {p} is not a pih_drake run directory (no {cls.CONFIG})")
-        cfg = config_from_data(load_yaml(p / cls.CONFIG), where=str(p / cls.CONFIG))
+        data = load_yaml(p / cls.CONFIG)
+        if isinstance(data, dict) and isinstance(data.get("learner"), dict):
+            # runs resolved before the option existed learned with the paper's fixed bandwidth
+            data["learner"].setdefault("bandwidth_selection", "fixed")
+        cfg = config_from_data(data, where=str(p / cls.CONFIG))
         return cls(p), cfg
 
     # --- metadata ----------------------------------------------------------------------
