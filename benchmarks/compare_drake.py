@@ -29,6 +29,7 @@ Run from the repository root (2 worker processes):
 
     python -m benchmarks.compare_drake                  # the Drake table of BENCHMARKS.md
     python -m benchmarks.compare_drake --quick          # smoke: 2 learners, 1 seed, 40 sims
+    python -m benchmarks.compare_drake --report         # table and plot from the JSON
 
 Writes benchmarks/results/compare_drake.json, docs/compare_drake.png and prints the table.
 """
@@ -242,6 +243,10 @@ def summarise(runs: list[Run], cache: Cache, n_eval: int, budget: int) -> dict:
             "rolling_09": first_at(0.9),
             "success_rate": [float(np.mean(r.outcomes)) for r in rs],
             "ms_per_sim": [1e3 * r.learner_s / budget for r in rs],
+            # online-CV learners: (outcomes, selected bandwidth) per re-selection
+            "bandwidths": [
+                getattr(getattr(r.peer, "learner", None), "bandwidth_history", None) for r in rs
+            ],
         }
     return out
 
@@ -275,27 +280,38 @@ def table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(runs: list[Run], summary: dict, path: Path) -> None:
+def plot(outcomes: dict[str, list[list[bool]]], path: Path) -> None:
+    """Rolling success (full windows only) per run, one colour per learner."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 4.8))
-    names = list(summary)
-    for k, name in enumerate(names):
-        for j, r in enumerate(x for x in runs if x.name == name):
-            rr = rolling(np.array(r.outcomes))
-            label = name if j == 0 else None
-            ax.plot(np.arange(1, rr.size + 1), rr, color=plt.cm.tab10(k), lw=1.2, label=label)
+    for k, (name, runs) in enumerate(outcomes.items()):
+        for j, o in enumerate(runs):
+            rr = rolling(np.array(o, dtype=bool))[WINDOW - 1 :]
+            label = f"{name} ({len(runs)} seed{'s' if len(runs) > 1 else ''})" if j == 0 else None
+            t = np.arange(WINDOW, WINDOW + rr.size)
+            ax.plot(t, rr, color=plt.cm.tab10(k), lw=1.2, label=label)
     ax.set_xlabel("simulations (Drake episodes)")
     ax.set_ylabel(f"rolling success, last {WINDOW}")
     ax.set_ylim(0, 1.01)
-    ax.set_title("Learners on the Drake cell (one line per seed)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_xlim(0, None)
+    ax.set_title("Learners on the Drake cell, paper grid (one line per seed)")
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def outcomes_by_learner(detail: dict) -> dict[str, list[list[bool]]]:
+    """``{"name / seed": {"outcomes": ...}}`` of the JSON as ``{name: [outcomes per seed]}``."""
+    out: dict[str, list[list[bool]]] = {}
+    for key, run in detail.items():
+        name = key.rsplit(" / ", 1)[0]
+        out.setdefault(name, []).append([bool(o) for o in run["outcomes"]])
+    return out
 
 
 def main(argv=None) -> None:
@@ -312,7 +328,15 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/compare_drake.json"))
     ap.add_argument("--plot", default=str(ROOT / "docs/compare_drake.png"))
+    ap.add_argument("--report", action="store_true", help="only the table and plot from --out")
     args = ap.parse_args(argv)
+    if args.report:
+        saved = json.loads(Path(args.out).read_text())
+        print(json.dumps(saved["cost"]) + "\n")
+        print(table(saved["summary"]))
+        if args.plot:
+            plot(outcomes_by_learner(saved["runs"]), Path(args.plot))
+        return
     if args.quick:
         args.learners, args.seeds, args.budget, args.resamples = DEFAULT_LEARNERS[:2], 1, 40, 5
         args.cache = str(Path(args.cache).with_name("compare_drake_quick.jsonl"))
@@ -373,7 +397,7 @@ def main(argv=None) -> None:
         json.dumps({"args": vars(args), "cost": cost, "summary": summary, "runs": detail})
     )
     if args.plot:
-        plot(runs, summary, Path(args.plot))
+        plot(outcomes_by_learner(detail), Path(args.plot))
 
 
 def _visits(run: Run):

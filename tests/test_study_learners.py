@@ -1,20 +1,15 @@
 """The study config chooses the learner: representation, bandwidth selection, batch rule."""
 
-import dataclasses
-from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
 from pih_drake import learning
 from pih_drake.study.__main__ import main
 from pih_drake.study.config import config_from_data
-from pih_drake.study.executors import InlineExecutor
 from pih_drake.study.learners import make_learner
 from pih_drake.study.rundir import RunDir
-from pih_drake.study.runner import load_learn_state, run_learn
-from pih_drake.study.simulators import SimSpec
+from pih_drake.study.runner import load_learn_state
 
 FAST = ["--executor", "inline", "--no-progress"]
 
@@ -84,7 +79,7 @@ def test_a_run_directory_from_before_the_option_keeps_its_fixed_bandwidth(tmp_pa
     assert RunDir.open(run)[1].learner.bandwidth_selection == "fixed"
 
 
-def test_online_cv_study_reports_its_bandwidths_and_resumes_identically(tmp_path):
+def test_online_cv_study_reports_its_cv_bandwidths(tmp_path):
     data = {
         "seed": 4,
         "iterations": 120,
@@ -100,7 +95,6 @@ def test_online_cv_study_reports_its_bandwidths_and_resumes_identically(tmp_path
             "bandwidth_selection": "online_cv",
             "cv_first": 25,
             "batch_size": 4,
-            "checkpoint_every": 3,
         },
         "simulator": {"backend": "surrogate"},
         "resample": {"candidates": 2, "repeats": 3},
@@ -108,38 +102,12 @@ def test_online_cv_study_reports_its_bandwidths_and_resumes_identically(tmp_path
     }
     study = tmp_path / "study.yaml"
     study.write_text(yaml.safe_dump(data))
-    ref, run = tmp_path / "ref", tmp_path / "run"
-    assert main(["learn", "--config", str(study), "--out", str(ref), *FAST]) == 0
-    # the same run interrupted twice (before and after the first re-selection), then resumed
-    assert (
-        main(["learn", "--config", str(study), "--out", str(run), "--iterations", "1", *FAST]) == 0
-    )
-    (run / "learn.jsonl").unlink()  # start over in the same folder, stopping mid-way instead
-    (run / "learn.ckpt").unlink()
+    run = tmp_path / "run"
+    assert main(["learn", "--config", str(study), "--out", str(run), *FAST]) == 0
     opened, cfg = RunDir.open(run)
-    cfg = dataclasses.replace(cfg, iterations=120)
-    for stop in (5, 4, 100):  # 5 batches (20 outcomes), 4 more (checkpoint at 6), finish
-        run_learn(
-            opened,
-            cfg,
-            InlineExecutor(SimSpec("surrogate")),
-            progress=False,
-            stop_after_batches=stop,
-        )
-
-    def rows(d: Path):
-        return [(r["index"], r["seed"], r["success"]) for r in RunDir(d).log("learn").read()]
-
-    assert rows(run) == rows(ref) and len(rows(ref)) == 120
-    learners = []
-    for d in (ref, run):
-        opened, cfg = RunDir.open(d)
-        learners.append(load_learn_state(opened, cfg, cfg.grid.build())[0])
-    a, b = learners
-    assert [n for n, _ in a.bandwidth_history] == [28, 52, 100]  # first batch >= 25, 50, 100
-    assert b.bandwidth_history == a.bandwidth_history
-    np.testing.assert_array_equal(a.estimate()[1], b.estimate()[1])
-    report = (ref / "report.md").read_text()
-    assert [n for n, _ in b.bandwidth_history] == [28, 52, 100]
+    learner, _ = load_learn_state(opened, cfg, cfg.grid.build())
+    assert [n for n, _ in learner.bandwidth_history] == [28, 52, 100]  # first batch >= 25, 50, 100
+    report = (run / "report.md").read_text()
     assert "re-selected by CV online after 25" in report
-    assert "100: [" in report
+    n, h = learner.bandwidth_history[-1]
+    assert f"100: [{', '.join(f'{v:.3g}' for v in h)}]" in report

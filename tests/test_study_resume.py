@@ -140,8 +140,17 @@ def test_sigkilled_learn_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert len(sessions) == 3 and sessions[-1]["status"] == "done"
 
 
-@pytest.mark.parametrize("lookahead", [0, 1])
-def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path, lookahead):
+@pytest.mark.parametrize(
+    "learner",
+    [
+        {"lookahead": 0, "bandwidth_selection": "fixed"},
+        {"lookahead": 1, "bandwidth_selection": "fixed"},
+        # re-selections at 27 (replayed after the checkpoint at batch 7) and 51 outcomes (live)
+        {"lookahead": 1, "bandwidth_selection": "online_cv", "cv_first": 25},
+    ],
+    ids=["lookahead0", "lookahead1", "online-cv"],
+)
+def test_interrupted_run_resumes_identically(tmp_path, learner):
     from pih_drake.study.executors import InlineExecutor
     from pih_drake.study.runner import run_learn
     from pih_drake.study.simulators import SimSpec
@@ -150,7 +159,7 @@ def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path
     ref, run = tmp_path / "ref", tmp_path / "run"
     over = [*INLINE, "--batch-size", "3"]
     data = yaml.safe_load(study.read_text())
-    data["learner"]["lookahead"] = lookahead
+    data["learner"].update(learner)
     study.write_text(yaml.safe_dump(data))
     assert main(["learn", "--config", str(study), "--out", str(ref), *over]) == 0
     assert (
@@ -170,8 +179,13 @@ def test_interrupted_run_resumes_identically_with_and_without_lookahead(tmp_path
         )
     assert _key_rows(run) == _key_rows(ref)
     m_ref, _ = _final_estimate(ref)
-    learner, _ = load_learn_state(opened, cfg, cfg.grid.build())
-    np.testing.assert_array_equal(learner.estimate()[0], m_ref)
+    resumed, _ = load_learn_state(opened, cfg, cfg.grid.build())
+    np.testing.assert_array_equal(resumed.estimate()[0], m_ref)
+    if learner["bandwidth_selection"] == "online_cv":
+        ref_run, ref_cfg = RunDir.open(ref)
+        ref_learner, _ = load_learn_state(ref_run, ref_cfg, ref_cfg.grid.build())
+        assert [n for n, _ in resumed.bandwidth_history] == [27, 51]
+        assert resumed.bandwidth_history == ref_learner.bandwidth_history
 
 
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):
