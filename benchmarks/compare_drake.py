@@ -27,7 +27,7 @@ being seeded, replay to the same state.
 
 Run from the repository root (2 worker processes):
 
-    python -m benchmarks.compare_drake                  # the Drake table of BENCHMARKS.md
+    python -m benchmarks.compare_drake                  # the Drake table of BENCHMARKS.md (48 min)
     python -m benchmarks.compare_drake --quick          # smoke: 2 learners, 1 seed, 40 sims
     python -m benchmarks.compare_drake --report         # table and plot from the JSON
 
@@ -79,6 +79,26 @@ def eval_seed(point: int, j: int) -> int:
     return EVAL_BASE + j * 4096 + point
 
 
+def simulator_id(scenario: str | None) -> dict:
+    """What the episodes depend on besides (parameters, seed) and the simulator code: the
+    scenario file and the model files (content hashes). Delete the cache after changing
+    ``pih_drake.sim`` or ``pih_drake.trajectory``."""
+    import hashlib
+
+    from pih_drake.scenario import DEFAULT_SCENARIO, MODELS_DIR
+
+    path = Path(scenario) if scenario else Path(DEFAULT_SCENARIO)
+    models = hashlib.sha256()
+    for f in sorted(MODELS_DIR.rglob("*")):
+        if f.is_file():
+            models.update(f.relative_to(MODELS_DIR).as_posix().encode() + f.read_bytes())
+    return {
+        "scenario": path.name,
+        "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+        "models_sha256": models.hexdigest()[:16],
+    }
+
+
 # --- worker side -------------------------------------------------------------------------------
 _SIM = None
 
@@ -99,20 +119,35 @@ def _episode(key: str, params: dict, seed: int) -> tuple[str, dict]:
 
 # --- driver side -------------------------------------------------------------------------------
 class Cache:
-    """Episode outcomes by key, appended to a JSONL file as they arrive (kill-safe)."""
+    """Episode outcomes by key, appended to a JSONL file as they arrive (kill-safe).
 
-    def __init__(self, path: Path):
+    The first line names the simulator the outcomes belong to (scenario file and its
+    content hash); a cache of another simulator is refused rather than mixed in.
+    """
+
+    def __init__(self, path: Path, simulator: dict):
         self.path = path
         self.data: dict[str, dict] = {}
-        if path.exists():
-            for line in path.read_text().splitlines():
+        if path.exists() and path.stat().st_size:
+            lines = path.read_text().splitlines()
+            head = json.loads(lines[0]).get("simulator")
+            if head != simulator:
+                raise SystemExit(
+                    f"--cache: {path} holds episodes of simulator {head}, not {simulator};"
+                    " pass another --cache"
+                )
+            for line in lines[1:]:
                 try:
                     row = json.loads(line)
                 except json.JSONDecodeError:
                     continue  # a line cut by a kill
                 self.data[row["key"]] = row
         path.parent.mkdir(parents=True, exist_ok=True)
+        fresh = not path.exists() or not path.stat().st_size
         self._f = open(path, "a")
+        if fresh:
+            self._f.write(json.dumps({"simulator": simulator}) + "\n")
+            self._f.flush()
 
     def add(self, key: str, result: dict) -> None:
         row = {"key": key, **result}
@@ -317,19 +352,21 @@ def outcomes_by_learner(detail: dict) -> dict[str, list[list[bool]]]:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--learners", nargs="*", default=DEFAULT_LEARNERS)
-    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=4, help="seeds of the pih_drake learners")
     ap.add_argument("--budget", type=int, default=1000)
     ap.add_argument("--resamples", type=int, default=40, help="episodes per recommendation")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scenario", default=None, help="cell scenario YAML (default cell)")
     ap.add_argument("--quick", action="store_true", help="2 learners, 1 seed, 40 sims, 5 evals")
-    ap.add_argument(
-        "--cache", default=str(ROOT / "benchmarks/results/compare_drake_episodes.jsonl")
-    )
-    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/compare_drake.json"))
+    ap.add_argument("--cache", help="episode cache (default benchmarks/results/...jsonl)")
+    ap.add_argument("--out", help="results JSON (default benchmarks/results/...json)")
     ap.add_argument("--plot", default=str(ROOT / "docs/compare_drake.png"))
     ap.add_argument("--report", action="store_true", help="only the table and plot from --out")
     args = ap.parse_args(argv)
+    stem = "compare_drake_quick" if args.quick else "compare_drake"
+    results = ROOT / "benchmarks" / "results"
+    args.cache = args.cache or str(results / f"{stem}_episodes.jsonl")
+    args.out = args.out or str(results / f"{stem}.json")
     if args.report:
         saved = json.loads(Path(args.out).read_text())
         print(json.dumps(saved["cost"]) + "\n")
@@ -339,8 +376,6 @@ def main(argv=None) -> None:
         return
     if args.quick:
         args.learners, args.seeds, args.budget, args.resamples = DEFAULT_LEARNERS[:2], 1, 40, 5
-        args.cache = str(Path(args.cache).with_name("compare_drake_quick.jsonl"))
-        args.out = str(Path(args.out).with_name("compare_drake_quick.json"))
         args.plot = ""
     for name in args.learners:
         if name not in LEARNERS:
@@ -349,7 +384,7 @@ def main(argv=None) -> None:
     from tqdm import tqdm
 
     grid = ParameterGrid.paper()
-    cache = Cache(Path(args.cache))
+    cache = Cache(Path(args.cache), simulator_id(args.scenario))
     checkpoints = {args.budget // 2, args.budget}
     runs = [
         Run(n, s, grid, args.budget)
