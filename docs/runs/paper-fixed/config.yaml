@@ -20,6 +20,7 @@ grid:
     y_mm: 10.0
 learner:
   representation: kde
+  bandwidth_selection: fixed
   bandwidth:
   - 0.2
   - 0.93
