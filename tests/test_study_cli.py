@@ -39,6 +39,9 @@ def _run(capsys, argv):
         ({"learner": {"bandwidth": [0.2, -0.9, 8]}}, "learner.bandwidth values must be > 0"),
         ({"learner": {"bandwidth_selection": "cv"}}, "learner.bandwidth_selection must be one"),
         ({"learner": {"cv_first": 5}}, "learner.cv_first must be in [10,"),
+        ({"learner": {"batch_size": 0}}, "learner.batch_size must be in [1, 10000] or null"),
+        ({"learner": {"lookahead": 2}}, "learner.lookahead must be 0 or 1"),
+        ({"learner": {"checkpoint_every": 0}}, "learner.checkpoint_every must be >= 1"),
         ({"learner": {"adaptive_scales": [1, 0.5]}}, "learner.adaptive_scales must be 1 to 8"),
         (
             {"learner": {"representation": "naive", "selection": "batch_aware"}},

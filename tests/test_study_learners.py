@@ -1,6 +1,5 @@
 """The study config chooses the learner: representation, bandwidth selection, batch rule."""
 
-
 import pytest
 import yaml
 

@@ -142,14 +142,6 @@ class LearnerConfig:
             "learner.selection batch_aware works with learner.bandwidth_selection fixed only,"
             " got online_cv",
         )
-
-    @property
-    def online_cv(self) -> bool:
-        """Whether the bandwidth is re-selected online (kernel representations only)."""
-        return (
-            self.bandwidth_selection == "online_cv"
-            and self.representation in KERNEL_REPRESENTATIONS
-        )
         _require(
             self.batch_size is None or 1 <= self.batch_size <= 10000,
             f"learner.batch_size must be in [1, 10000] or null, got {self.batch_size}",
@@ -164,6 +156,14 @@ class LearnerConfig:
         _require(
             self.checkpoint_every >= 1,
             f"learner.checkpoint_every must be >= 1, got {self.checkpoint_every}",
+        )
+
+    @property
+    def online_cv(self) -> bool:
+        """Whether the bandwidth is re-selected online (kernel representations only)."""
+        return (
+            self.bandwidth_selection == "online_cv"
+            and self.representation in KERNEL_REPRESENTATIONS
         )
 
 
