@@ -65,6 +65,17 @@ def _lines(path: Path) -> int:
     return path.read_bytes().count(b"\n") if path.exists() else 0
 
 
+def _sigkill_after(proc: subprocess.Popen, log: Path, lines: int) -> None:
+    """SIGKILL ``proc`` once ``log`` has ``lines`` rows (it must not finish before)."""
+    deadline = time.monotonic() + 60
+    while _lines(log) < lines and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+
+
 def test_sigkilled_learn_run_resumes_to_the_uninterrupted_result(tmp_path):
     study = _study(tmp_path)
     ref = tmp_path / "ref"
@@ -103,13 +114,7 @@ def test_sigkilled_learn_run_resumes_to_the_uninterrupted_result(tmp_path):
             env=env,
             cwd=ROOT,
         )
-        deadline = time.monotonic() + 60
-        while _lines(run / "learn.jsonl") < target and proc.poll() is None:
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        assert proc.returncode == -signal.SIGKILL
+        _sigkill_after(proc, run / "learn.jsonl", target)
     n_killed = _lines(run / "learn.jsonl")
     assert 300 <= n_killed < 480
     assert RunDir(run).read_meta()["stages"]["learn"]["status"] == "running"
@@ -236,13 +241,7 @@ def test_sigkilled_naive_run_resumes_without_losing_or_repeating_episodes(tmp_pa
     proc = subprocess.Popen(
         [*cmd, "--config", str(study), "--out", str(run), "--no-progress"], env=env, cwd=ROOT
     )
-    deadline = time.monotonic() + 60
-    while _lines(run / "naive.jsonl") < 300 and proc.poll() is None:
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert proc.returncode == -signal.SIGKILL
+    _sigkill_after(proc, run / "naive.jsonl", 300)
     n_killed = _lines(run / "naive.jsonl")
     assert 300 <= n_killed < len(ref_rows)
     with open(run / "naive.jsonl", "ab") as f:  # torn last write
