@@ -16,8 +16,8 @@ not, and an episode costs about 0.1-1.5 s instead of microseconds. So this bench
   budget and at the end, each learner's single best point (``recommend()``) gets
   ``--resamples`` episodes with seeds ``10**12 + j * 4096 + p`` (shared by every run
   that recommends the same point). With n re-samples, "true success >= 0.99" cannot be
-  resolved (n of n successes at n = 60 is a Wilson interval of [0.94, 1]), so the Drake
-  table reports the re-sampled success and its interval, not sims-to-0.99;
+  resolved (40 of 40 successes is a Wilson interval of [0.91, 1]), so the Drake table
+  reports the re-sampled success and its interval, not sims-to-0.99;
 - also reports the paper's own curve: rolling success over the last 150 simulations, and
   the first simulation at which it reaches 0.8 and 0.9.
 
@@ -31,7 +31,8 @@ Run from the repository root (2 worker processes):
     python -m benchmarks.compare_drake --quick          # smoke: 2 learners, 1 seed, 40 sims
     python -m benchmarks.compare_drake --report         # table and plot from the JSON
 
-Writes benchmarks/results/compare_drake.json, docs/compare_drake.png and prints the table.
+Writes benchmarks/results/compare_drake.json (local, not committed: ``--report`` reads it
+back on the machine that ran the benchmark), docs/compare_drake.png and prints the table.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ import numpy as np  # noqa: E402
 from benchmarks.compare_learners import LEARNERS, WINDOW, rolling  # noqa: E402
 from pih_drake.learning.binomial import wilson_interval  # noqa: E402
 from pih_drake.params import ParameterGrid  # noqa: E402
+from pih_drake.study.plots import first_reaching  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_LEARNERS = [
@@ -262,12 +264,9 @@ def summarise(runs: list[Run], cache: Cache, n_eval: int, budget: int) -> dict:
         rs = [r for r in runs if r.name == name]
         roll = [rolling(np.array(r.outcomes)) for r in rs]
 
-        def first_at(level, roll=roll):
-            hits = []
-            for rr in roll:
-                idx = np.flatnonzero(rr[WINDOW - 1 :] >= level)
-                hits.append(int(idx[0] + WINDOW) if idx.size else None)
-            return hits
+        def first_at(level, roll=roll):  # simulation number, full windows only
+            hits = [first_reaching(rr[WINDOW - 1 :], level) for rr in roll]
+            return [None if h is None else h + WINDOW - 1 for h in hits]
 
         out[name] = {
             "seeds": [r.seed for r in rs],

@@ -12,7 +12,8 @@ grid:
   fixed: {y_mm: 10.0}
 learner:
   representation: kde
-  bandwidth: [0.39, 1.82, 15.0]
+  bandwidth: [0.39, 1.82, 15.0]  # stays as given: 300 iterations end before the first online
+                                 # CV re-selection (learner.cv_first: 500)
 execution: {executor: local, workers: 2}
 simulator: {backend: drake, episode_timeout_s: 60}
 resample: {candidates: 5, repeats: 40}

@@ -239,6 +239,15 @@ def test_fantasy_widths_equal_a_mean_preserving_wilson_kde_update_within_the_gua
     assert np.sum(f.hw < old - 1e-6) > 10  # the neighbourhood of the pick got narrower
 
 
+@pytest.mark.parametrize("scales", [(0.5, 1.0, 2.0, 4.0), (0.25, 0.5, 1.0), (1.0, 2.0)])
+def test_fantasy_of_an_adaptive_ladder_uses_its_level_at_the_base_bandwidth(scales):
+    g = grid3()
+    h = (0.6, 2.5, 12.0)
+    learner = _trained(AdaptiveKDERepresentation(bandwidth=h, scales=scales), g)
+    f = _Fantasy(learner.representation, np.arange(len(g)))
+    assert f.kernel.bandwidth == h
+
+
 @pytest.mark.parametrize(
     "make",
     [

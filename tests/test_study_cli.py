@@ -42,6 +42,7 @@ def _run(capsys, argv):
         ({"learner": {"batch_size": 0}}, "learner.batch_size must be in [1, 10000] or null"),
         ({"learner": {"lookahead": 2}}, "learner.lookahead must be 0 or 1"),
         ({"learner": {"checkpoint_every": 0}}, "learner.checkpoint_every must be >= 1"),
+        ({"learner": {"rolling_window": 0}}, "learner.rolling_window must be >= 1"),
         ({"learner": {"adaptive_scales": [1, 0.5]}}, "learner.adaptive_scales must be 1 to 8"),
         (
             {"learner": {"representation": "naive", "selection": "batch_aware"}},

@@ -113,6 +113,7 @@ def test_bandwidth_writes_a_loadable_study_config_with_the_cv_bandwidth(tmp_path
     mean = [float(v) for v in table[-1].split(",")[1:]]
     np.testing.assert_allclose(cfg.learner.bandwidth, mean, rtol=1e-3)
     assert all(0 < h for h in cfg.learner.bandwidth) and len(table) == 4
+    assert cfg.learner.bandwidth_selection == "fixed"  # not re-selected away online
 
 
 def test_export_of_a_run_writes_the_robot_files_of_its_chosen_set(learn_run, tmp_path):

@@ -29,7 +29,12 @@ FAST = ["--executor", "inline", "--no-progress"]
             learning.WilsonKDERepresentation,
         ),
         (
-            {"representation": "adaptive", "adaptive_scales": [0.5, 1, 2], "cv_first": 40},
+            {
+                "representation": "adaptive",
+                "adaptive_scales": [0.5, 1, 2],
+                "bandwidth_selection": "online_cv",
+                "cv_first": 40,
+            },
             learning.OnlineCVLearner,
             learning.AdaptiveKDERepresentation,
         ),
@@ -59,6 +64,45 @@ def test_learner_config_builds_the_learner_it_names(learner, cls, rep):
     assert built.ask(6).tolist() == again.ask(6).tolist()
 
 
+@pytest.mark.parametrize(
+    ("learner", "resolved"),
+    [
+        ({}, "online_cv"),
+        ({"representation": "wilson_kde"}, "fixed"),
+        ({"representation": "adaptive"}, "fixed"),
+        ({"representation": "wilson"}, "fixed"),
+        ({"selection": "batch_aware"}, "fixed"),
+        ({"representation": "wilson_kde", "bandwidth_selection": "online_cv"}, "online_cv"),
+    ],
+)
+def test_unset_bandwidth_selection_takes_the_measured_best_and_the_run_records_it(
+    tmp_path, learner, resolved
+):
+    study = tmp_path / "study.yaml"
+    study.write_text(
+        yaml.safe_dump({"iterations": 4, "simulator": {"backend": "surrogate"}, "learner": learner})
+    )
+    run = tmp_path / "run"
+    assert (
+        main(["learn", "--config", str(study), "--out", str(run), "--iterations", "1", *FAST]) == 0
+    )
+    assert yaml.safe_load((run / "config.yaml").read_text())["learner"]["bandwidth_selection"] == (
+        resolved
+    )
+
+
+def test_bandwidth_selection_flag_overrides_the_config(tmp_path):
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump({"iterations": 4, "simulator": {"backend": "surrogate"}}))
+    run = tmp_path / "run"
+    flag = ["--bandwidth-selection", "fixed", "--iterations", "1"]
+    assert main(["learn", "--config", str(study), "--out", str(run), *flag, *FAST]) == 0
+    opened, cfg = RunDir.open(run)
+    assert cfg.learner.bandwidth_selection == "fixed"
+    learner, _ = load_learn_state(opened, cfg, cfg.grid.build())
+    assert type(learner) is learning.EliminationLearner
+
+
 def test_naive_representation_is_the_naive_sweep():
     cfg = config_from_data({"learner": {"representation": "naive"}})
     assert type(make_learner(cfg, cfg.grid.build())) is learning.NaiveSampling
@@ -75,7 +119,9 @@ def test_a_run_directory_from_before_the_option_keeps_its_fixed_bandwidth(tmp_pa
     resolved = yaml.safe_load((run / "config.yaml").read_text())
     del resolved["learner"]["bandwidth_selection"]  # as written by an older pih_drake
     (run / "config.yaml").write_text(yaml.safe_dump(resolved))
-    assert RunDir.open(run)[1].learner.bandwidth_selection == "fixed"
+    opened, cfg = RunDir.open(run)
+    assert cfg.learner.bandwidth_selection == "fixed"
+    assert type(make_learner(cfg, cfg.grid.build())) is learning.EliminationLearner
 
 
 def test_online_cv_study_reports_its_cv_bandwidths(tmp_path):

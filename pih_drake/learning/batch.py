@@ -38,8 +38,8 @@ class _Fantasy:
     def __init__(self, rep: Representation, cand: np.ndarray) -> None:
         self.rep, self.cand = rep, cand
         self.mean, self.hw = (np.array(a[cand]) for a in rep.estimate())
-        base = (
-            rep.levels[1 if len(rep.levels) > 1 else 0]
+        base = (  # the adaptive ladder's level nearest the base bandwidth (scale 1)
+            rep.levels[int(np.argmin(np.abs(np.log(rep.scales))))]
             if isinstance(rep, AdaptiveKDERepresentation)
             else rep
         )

@@ -69,7 +69,7 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
         p.add_argument(
             "--bandwidth-selection",
             choices=("online_cv", "fixed"),
-            help="online_cv (default) or fixed (the paper's method exactly)",
+            help="online_cv or fixed (the paper's method exactly); default: online_cv for kde",
         )
         p.add_argument("--batch-size", type=int, metavar="N", help="points per learner round")
     _add_exec_options(p)

@@ -78,11 +78,12 @@ class LearnerConfig:
         bandwidth: KDE kernel standard deviations per grid axis, in the axis units
             (paper, equation 11: 0.20 mm, 0.93 deg, 8.18 deg); the start value when
             ``bandwidth_selection`` is ``online_cv``.
-        bandwidth_selection: ``online_cv`` (default: leave-one-out CV on the learner's
-            own outcomes after ``cv_first``, 2 ``cv_first``, 4 ``cv_first`` ... outcomes,
-            for the kernel representations; docs/compare_learners.md measures why) or
-            ``fixed`` (the paper's method: ``bandwidth`` throughout). The representations
-            without a bandwidth (``wilson``, ``naive``) always learn as ``fixed``.
+        bandwidth_selection: ``online_cv`` (leave-one-out CV on the learner's own
+            outcomes after ``cv_first``, 2 ``cv_first``, 4 ``cv_first`` ... outcomes; kernel
+            representations only) or ``fixed`` (the paper's method: ``bandwidth``
+            throughout). ``null`` (default) takes what was measured best
+            (docs/compare_learners.md): ``online_cv`` for ``kde`` with ``weighted``
+            selection, ``fixed`` otherwise; the run's resolved config records the choice.
         cv_first: outcomes before the first online re-selection of the bandwidth.
         adaptive_scales: bandwidth multipliers of the ``adaptive`` representation,
             strictly increasing (default 0.5 and 1: it may only narrow the kernel).
@@ -104,7 +105,7 @@ class LearnerConfig:
 
     representation: Literal["kde", "wilson", "naive", "wilson_kde", "adaptive"] = "kde"
     bandwidth: tuple[float, ...] = (0.20, 0.93, 8.18)
-    bandwidth_selection: Literal["fixed", "online_cv"] = "online_cv"
+    bandwidth_selection: Literal["fixed", "online_cv"] | None = None
     cv_first: int = 500
     adaptive_scales: tuple[float, ...] = (0.5, 1.0)
     selection: Literal["weighted", "batch_aware"] = "weighted"
@@ -159,10 +160,18 @@ class LearnerConfig:
         )
 
     @property
+    def resolved_bandwidth_selection(self) -> str:
+        """``bandwidth_selection`` with ``null`` replaced by the measured best choice."""
+        if self.bandwidth_selection is not None:
+            return self.bandwidth_selection
+        best = self.representation == "kde" and self.selection == "weighted"
+        return "online_cv" if best else "fixed"
+
+    @property
     def online_cv(self) -> bool:
         """Whether the bandwidth is re-selected online (kernel representations only)."""
         return (
-            self.bandwidth_selection == "online_cv"
+            self.resolved_bandwidth_selection == "online_cv"
             and self.representation in KERNEL_REPRESENTATIONS
         )
 
@@ -489,8 +498,8 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
-    """Freeze the choices made at start: the batch size, absolute file paths."""
-    learner = cfg.learner
+    """Freeze the choices made at start: bandwidth selection, batch size, absolute paths."""
+    learner = replace(cfg.learner, bandwidth_selection=cfg.learner.resolved_bandwidth_selection)
     if learner.batch_size is None:
         size = len(cfg.grid.build())
         learner = replace(learner, batch_size=min(2 * cfg.execution.workers, size))

@@ -218,9 +218,9 @@ def learner_summary(lc, learner) -> str:
         text += f", bandwidth {list(lc.bandwidth)}"
         if lc.representation == "adaptive":
             text += f" x {list(lc.adaptive_scales)}"
-        history = getattr(learner, "bandwidth_history", None)
         if lc.online_cv:
             text += f" re-selected by CV online after {lc.cv_first}, 2x, 4x ... outcomes"
+            history = getattr(learner, "bandwidth_history", None)
             if history:
                 steps = "; ".join(f"{n}: [{', '.join(f'{v:.3g}' for v in h)}]" for n, h in history)
                 text += f" (outcomes: bandwidth {steps})"
@@ -490,6 +490,7 @@ def finish_bandwidth(run: RunDir, cfg: StudyConfig, rows: list[dict], write_conf
     atomic_write_text(run.file("bandwidth.csv"), _csv_text(header, table))
     data = to_dict(cfg)
     data["learner"]["bandwidth"] = [round(float(v), 4) for v in h_mean]
+    data["learner"]["bandwidth_selection"] = "fixed"  # keep the bandwidth it paid for
     data["learner"]["batch_size"] = None
     data["output"] = {"root": cfg.output.root, "run_dir": None}
     text = f"# Study config with the cross-validated bandwidth of {run.path}\n" + yaml.safe_dump(

@@ -20,11 +20,11 @@ grid:
     y_mm: 10.0
 learner:
   representation: kde
-  bandwidth_selection: fixed
   bandwidth:
   - 0.2
   - 0.93
   - 8.18
+  bandwidth_selection: fixed
   z: 1.96
   batch_size: 4
   lookahead: 1
