@@ -25,6 +25,21 @@ def grid3():
     )
 
 
+def drive(learner, truth, sim, steps):
+    """``steps`` ask/tell rounds; outcome Bernoulli(truth[i]) drawn from Generator ``sim``."""
+    for _ in range(steps):
+        i = learner.ask()
+        learner.tell(i, bool(sim.random() < truth[i]))
+    return learner
+
+
+#: The kernel representations beyond the paper, at a bandwidth that pools on grid3.
+KERNEL_VARIANTS = [
+    lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+    lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
+]
+
+
 def random_data(grid, n, seed, p=0.6):
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, len(grid), n)
@@ -103,13 +118,7 @@ def test_all_agreeing_neighbours_keep_a_nonzero_width_unlike_the_paper_interval(
     assert np.all(empty.estimate()[0] == 0.5) and np.all(empty.estimate()[1] == 0.5)
 
 
-@pytest.mark.parametrize(
-    "make",
-    [
-        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
-        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
-    ],
-)
+@pytest.mark.parametrize("make", KERNEL_VARIANTS)
 def test_incremental_updates_equal_one_batch_fit(make):
     g = grid3()
     idx, out = random_data(g, 300, 3)
@@ -166,26 +175,13 @@ def test_adaptive_with_one_scale_is_the_wilson_kde():
         AdaptiveKDERepresentation(scales=(2.0, 1.0))
 
 
-@pytest.mark.parametrize(
-    "make",
-    [
-        lambda: WilsonKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
-        lambda: AdaptiveKDERepresentation(bandwidth=(0.6, 2.5, 12.0)),
-    ],
-)
+@pytest.mark.parametrize("make", KERNEL_VARIANTS)
 def test_seeded_learning_runs_are_identical_and_state_round_trips(make):
     g = grid3()
     truth = np.linspace(0.1, 0.99, len(g))
 
-    def run(learner, steps, seed0):
-        sim = np.random.default_rng(seed0)
-        for _ in range(steps):
-            i = learner.ask()
-            learner.tell(i, bool(sim.random() < truth[i]))
-        return learner
-
-    a = run(EliminationLearner(g, make(), rng=7), 200, 1)
-    b = run(EliminationLearner(g, make(), rng=7), 200, 1)
+    a = drive(EliminationLearner(g, make(), rng=7), truth, np.random.default_rng(1), 200)
+    b = drive(EliminationLearner(g, make(), rng=7), truth, np.random.default_rng(1), 200)
     assert np.array_equal(a.history.index, b.history.index)
     # state arrays round trip: a copy continues exactly like the original
     rep = make().bind(g)
@@ -304,11 +300,7 @@ def _run_cv(seed=0, steps=260, first=60):
     learner = OnlineCVLearner(
         g, KDERepresentation(bandwidth=(0.5, 2.0, 15.0)), rng=seed, first=first
     )
-    sim = np.random.default_rng(seed + 100)
-    for _ in range(steps):
-        i = learner.ask()
-        learner.tell(i, bool(sim.random() < truth[i]))
-    return learner
+    return drive(learner, truth, np.random.default_rng(seed + 100), steps)
 
 
 def test_online_cv_reselects_on_a_doubling_schedule_and_refits_on_all_data():
@@ -337,21 +329,16 @@ def test_online_cv_save_load_keeps_the_schedule_and_continues_identically(tmp_pa
     g = grid3()
     truth = np.where(g.multi_index(np.arange(len(g)))[:, 0] < 4, 0.95, 0.1)
 
-    def drive(learner, sim, steps):
-        for _ in range(steps):
-            i = learner.ask()
-            learner.tell(i, bool(sim.random() < truth[i]))
-
     a = OnlineCVLearner(g, KDERepresentation(bandwidth=(0.5, 2.0, 15.0)), rng=5, first=60)
     sim_a = np.random.default_rng(105)
-    drive(a, sim_a, 90)  # after the first re-selection (60), before the second (120)
+    drive(a, truth, sim_a, 90)  # after the first re-selection (60), before the second (120)
     b = EliminationLearner.load(a.save(tmp_path / "cv.npz"))
     assert type(b) is OnlineCVLearner
     assert b.bandwidth_history == a.bandwidth_history
     assert b.representation.bandwidth == a.representation.bandwidth
     sim_b = copy.deepcopy(sim_a)
-    drive(a, sim_a, 60)
-    drive(b, sim_b, 60)
+    drive(a, truth, sim_a, 60)
+    drive(b, truth, sim_b, 60)
     assert [n for n, _ in b.bandwidth_history] == [60, 120]
     assert b.bandwidth_history == a.bandwidth_history
     np.testing.assert_array_equal(a.history.index, b.history.index)
