@@ -14,10 +14,10 @@ from pydrake.multibody.tree import JacobianWrtVariable, PrismaticJoint, Revolute
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from pih_drake.cell import (
+    ArmTracking,
     add_cell,
     build_cell,
     frame_pose,
@@ -330,12 +330,8 @@ def test_fitting_rests_at_lower_stop_deflects_as_spring_and_gravity_predict_and_
 
 def test_arm_pd_tracks_insertion_speeds_to_well_under_a_tenth_of_a_millimetre():
     """A second diagram (add_cell + trajectory source), as an episode runner would build it."""
-    builder = DiagramBuilder()
-    cell = add_cell(builder)
-    plant = cell.plant
-    c0 = plant.CreateDefaultContext()
-    prepare_context(cell, c0)
-    q0 = nominal_configuration(cell, c0, standoff_m=0.08)
+    rig = ArmTracking()
+    q0 = nominal_configuration(rig.cell, rig.scratch, standoff_m=0.08)
     # Joint sinusoids: the wrist at up to ~45 deg/s, the TCP at up to ~0.2 m/s.
     amp = np.array([0.03, 0.03, 0.03, 0.25, 0.25, 0.25])
     w = np.array([1.0, 1.3, 1.1, 2.9, 2.6, 3.1])
@@ -344,35 +340,9 @@ def test_arm_pd_tracks_insertion_speeds_to_well_under_a_tenth_of_a_millimetre():
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
         ts, Q, (amp * w)[:, None], (amp * w * np.cos(w * ts[-1]))[:, None]
     )
-    src = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
-    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(cell.ur5))
-    log = builder.AddSystem(VectorLogSink(12))
-    builder.Connect(plant.get_state_output_port(cell.ur5), log.get_input_port())
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    pc = plant.GetMyMutableContextFromRoot(ctx)
-    prepare_context(cell, pc)
-    set_arm_positions(cell, pc, q0)
-    plant.SetVelocities(pc, cell.ur5, amp * w)
-    Simulator(diagram, ctx).AdvanceTo(1.2)
-    data = log.FindLog(ctx)
-    T = cell.frames["tcp"]
-
-    def tcp(q):
-        plant.SetPositions(c0, cell.ur5, q)
-        return T.CalcPoseInWorld(c0)
-
-    dt = cell.scenario.sim.time_step_s
-    err_now, err_lag, speed = [], [], []
-    for t, x in zip(data.sample_times(), data.data().T):
-        if t < 0.05:
-            continue
-        X = tcp(x[:6])
-        Xd = tcp(traj.value(t).ravel())
-        Xd_prev = tcp(traj.value(t - dt).ravel())
-        err_now.append(np.linalg.norm(X.translation() - Xd.translation()))
-        err_lag.append(np.linalg.norm(X.translation() - Xd_prev.translation()))
-        speed.append(np.linalg.norm(Xd.translation() - Xd_prev.translation()) / dt)
+    r = rig.run(traj, q0, amp * w, t_end_s=1.2, skip_s=0.05)
+    speed, err_now, err_lag = r["speed_m_s"], r["err_now_m"], r["err_lag_m"]
+    dt = rig.cell.scenario.sim.time_step_s
     assert 0.1 < max(speed) < 0.3  # m/s, the rotation of movement 2 at 45 deg/s is ~0.15
     assert max(err_now) < max(speed) * dt + 1e-5  # the one-step sampling lag (speed * dt)
     assert max(err_lag) < 1e-5  # the state at t reaches the desired state sampled at t - dt
