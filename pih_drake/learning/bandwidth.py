@@ -20,7 +20,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from pih_drake.learning.base import NO_INFO_MEAN
 from pih_drake.learning.kde import axis_kernel_tables, resolve_bandwidth, separable_smooth
@@ -147,6 +146,8 @@ def select_bandwidth(
         scan: number of scanned values per coordinate step.
         min_support: see the module docstring.
     """
+    from scipy.optimize import minimize_scalar  # 0.5 s to import: only when used
+
     n, s = _counts(grid, indices, outcomes)
     axes = grid.axes
     if initial is None:
