@@ -88,6 +88,47 @@ def test_naive_samples_the_chosen_points_and_resumes_without_repeating(tmp_path)
     assert sorted(map(key, again)) == sorted(map(key, rows))
 
 
+def test_naive_slice_samples_only_the_points_of_those_phi_values(tmp_path):
+    run = tmp_path / "naive"
+    cfg = _study(tmp_path, naive={"repeats": 1, "batch_size": 64})
+    args = ["naive", "--config", str(cfg), "--slice", "phi_deg=0,11.25", *FAST]
+    assert main([*args, "--out", str(run)]) == 0
+    grid = load_study(cfg).grid.build()
+    phis = {float(grid.points[r["index"], 2]) for r in RunDir(run).log("naive").read()}
+    assert phis == {0.0, 11.25}
+    assert len(RunDir(run).log("naive").read()) == 2 * 35 * 23
+    assert yaml.safe_load((run / "config.yaml").read_text())["naive"]["slices"] == {
+        "phi_deg": [0.0, 11.25]
+    }
+
+
+@pytest.mark.parametrize(
+    "slice_arg, message",
+    [
+        ("phi_deg=3", "naive.slices.phi_deg must hold grid values of phi_deg (0 to 45 in 5 steps)"),
+        ("phi=0", "naive.slices: 'phi' must be a grid axis (x_mm, theta_deg, phi_deg)"),
+        ("phi_deg=", "--slice must look like AXIS=V1,V2"),
+    ],
+)
+def test_naive_slice_outside_the_grid_is_a_one_line_error(tmp_path, capsys, slice_arg, message):
+    out = tmp_path / "never"
+    args = ["naive", "--config", str(_study(tmp_path)), "--slice", slice_arg, "--out", str(out)]
+    assert main([*args, *FAST]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_naive_slices_with_points_keep_only_the_points_on_the_slices(tmp_path):
+    from pih_drake.study.config import naive_points
+
+    cfg = load_study(_study(tmp_path, naive={"points": [0, 1, 4024], "slices": {"phi_deg": [0]}}))
+    grid = cfg.grid.build()
+    expect = [i for i in (0, 1, 4024) if grid.points[i, 2] == 0.0]
+    assert expect and 4024 not in expect  # the last grid point is at phi = 45
+    assert naive_points(grid, cfg.naive).tolist() == expect
+
+
 def test_resample_command_adds_repetitions_and_keeps_the_old_ones(learn_run, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(learn_run, run)

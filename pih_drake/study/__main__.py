@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(p, learn=False)
     p.add_argument("--repeats", type=int, metavar="N", help="episodes per point (paper: 100)")
     p.add_argument("--points", metavar="I,J,..", help="grid indices (default: all)")
+    p.add_argument(
+        "--slice",
+        action="append",
+        metavar="AXIS=V,..",
+        help="only the points with these values of a grid axis, e.g. phi_deg=0,11.25",
+    )
 
     p = sub.add_parser(
         "resample", help="re-simulate a run's best candidates (sequential or N each)"
@@ -189,11 +195,30 @@ def _overrides(args) -> dict:
                     f"--points must be comma-separated grid indices, got {args.points[:40]!r}"
                 )
             out["naive.points"] = points
+        if args.slice:
+            out["naive.slices"] = _slices(args.slice)
     if getattr(args, "command", None) == "bandwidth":
         if args.repetitions is not None:
             out["bandwidth.repetitions"] = args.repetitions
         if args.samples is not None:
             out["bandwidth.samples"] = args.samples
+    return out
+
+
+def _slices(items: list[str]) -> dict:
+    """``["phi_deg=0,11.25"]`` -> ``{"phi_deg": [0.0, 11.25]}`` (--slice)."""
+    out = {}
+    for item in items:
+        name, _, vals = item.partition("=")
+        try:
+            values = [float(v) for v in vals.split(",") if v.strip()]
+        except ValueError:
+            values = []
+        if not name.strip() or not values:
+            raise UsageError(
+                f"--slice must look like AXIS=V1,V2 (e.g. phi_deg=0,11.25), got {item!r}"
+            )
+        out[name.strip()] = values
     return out
 
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
+
 from pih_drake.config import (
     ConfigError,
     apply_overrides,
@@ -235,10 +237,15 @@ class ExecutionConfig:
 
 @dataclass(frozen=True)
 class NaiveConfig:
-    """Naive sampling baseline: every grid point (or ``points``) ``repeats`` times."""
+    """Naive sampling baseline: every grid point (or ``points``) ``repeats`` times.
+
+    ``slices`` keeps only the points whose value on a grid axis is one of those listed, e.g.
+    ``{phi_deg: [0.0, 11.25]}`` for the paper's Figure 5 slices (with ``points``: both apply).
+    """
 
     repeats: Annotated[int, between(1, 100000)] = 100
     points: tuple[int, ...] | None = None
+    slices: dict[str, tuple[float, ...]] | None = None
     batch_size: Annotated[int, between(1, 100000)] = 64
 
 
@@ -338,7 +345,38 @@ def _check_grid(cfg: StudyConfig) -> ParameterGrid:
             _require(
                 0 <= p < len(grid), f"naive.points[{i}] must be in [0, {len(grid) - 1}], got {p}"
             )
+    for name, values in (cfg.naive.slices or {}).items():
+        _require(
+            name in grid.names,
+            f"naive.slices: {name!r} must be a grid axis ({', '.join(grid.names)})",
+        )
+        axis = grid.axes[grid.names.index(name)]
+        for v in values:
+            _require(
+                bool(np.any(np.isclose(axis.values, v, rtol=0.0, atol=_tol(axis)))),
+                f"naive.slices.{name} must hold grid values of {name} ({axis.lo:g} to {axis.hi:g}"
+                f" in {axis.steps} steps), got {v:g}",
+            )
+    if not len(naive_points(grid, cfg.naive)):
+        raise ConfigError("naive: points and slices leave no grid point to sample")
     return grid
+
+
+def _tol(axis: GridAxis) -> float:
+    return max(1e-6 * axis.step, 1e-9)
+
+
+def naive_points(grid: ParameterGrid, naive: NaiveConfig) -> np.ndarray:
+    """Grid indices a naive sweep samples: ``naive.points`` (default all) within ``slices``."""
+    idx = np.arange(len(grid)) if naive.points is None else np.asarray(naive.points, int)
+    for name, values in (naive.slices or {}).items():
+        axis = grid.axes[grid.names.index(name)]
+        col = grid.points[idx, grid.names.index(name)]
+        keep = np.isclose(
+            col[:, None], np.asarray(values, float)[None, :], rtol=0.0, atol=_tol(axis)
+        ).any(axis=1)
+        idx = idx[keep]
+    return idx
 
 
 def _check_scenario(cfg: StudyConfig) -> None:

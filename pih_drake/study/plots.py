@@ -59,6 +59,32 @@ def plot_progress(
     plt.close(fig)
 
 
+#: Contour styles by level: the 99 % contour solid red, the 95 % contour dashed orange.
+CONTOUR_STYLES = {
+    0.99: dict(colors="red", linestyles="solid"),
+    0.95: dict(colors="orange", linestyles="dashed"),
+}
+
+#: Marker styles of extra point groups (``plot_slices(..., groups=...)``), in order of use.
+GROUP_STYLES = (
+    dict(marker="o", c="tab:blue", edgecolors="white", s=40),
+    dict(marker="s", c="tab:pink", edgecolors="black", s=36),
+    dict(marker="^", c="tab:cyan", edgecolors="black", s=40),
+    dict(marker="D", c="tab:olive", edgecolors="black", s=30),
+)
+
+
+def populated_slices(grid: ParameterGrid, mean: np.ndarray) -> list[int]:
+    """Indices of the phi values whose x-theta slice holds at least one finite estimate."""
+    names = grid.names
+    if "phi_deg" not in names:
+        return [0]
+    ip = names.index("phi_deg")
+    mi = grid.multi_index(np.arange(len(grid)))
+    finite = np.isfinite(np.asarray(mean, dtype=float))
+    return sorted({int(k) for k in mi[finite, ip]})
+
+
 def plot_slices(
     path: Path,
     grid: ParameterGrid,
@@ -67,9 +93,25 @@ def plot_slices(
     best: tuple[int, ...] = (),
     bad: tuple[int, ...] = (),
     chosen: int | None = None,
-    contour: float | None = 0.99,
+    contour: float | tuple[float, ...] | None = 0.99,
+    groups: tuple[tuple[str, tuple[int, ...]], ...] = (),
+    only_populated: bool = False,
+    label: str = "estimated success [%]",
 ) -> bool:
     """Success estimate over x and theta at each phi slice, with the best points (Fig. 5).
+
+    Args:
+        path: PNG to write.
+        grid: the grid of ``mean``.
+        mean: (G,) success estimate per grid point, NaN where unknown.
+        title: figure title.
+        best, bad, chosen: grid indices marked as a run's best candidates, bad points and
+            chosen point.
+        contour: success level(s) in [0, 1] to draw as contours (e.g. ``(0.95, 0.99)``).
+        groups: extra ``(label, indices)`` point groups, each with its own marker, with
+            the candidate's rank (1-based order in ``indices``) written beside it.
+        only_populated: draw only the phi slices that hold an estimate (a sliced naive map).
+        label: colour bar label.
 
     Returns False (writes nothing) if the grid has no x_mm and theta_deg axes.
     """
@@ -83,7 +125,11 @@ def plot_slices(
     xs = grid.axes[ix].values
     ts = grid.axes[it].values
     phis = grid.axes[ip].values if ip is not None else [None]
-    n = len(phis)
+    ks = list(range(len(phis)))
+    if only_populated and ip is not None:
+        ks = populated_slices(grid, mean) or ks
+    levels = () if contour is None else (contour,) if np.isscalar(contour) else tuple(contour)
+    n = len(ks)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(
@@ -91,8 +137,9 @@ def plot_slices(
     )
     mi = grid.multi_index(np.arange(len(grid)))
     im = None
-    for k, phi in enumerate(phis):
-        ax = axes[k // cols][k % cols]
+    for a, k in enumerate(ks):
+        phi = phis[k]
+        ax = axes[a // cols][a % cols]
         sel = [slice(None)] * len(grid.shape)
         for d in range(len(grid.shape)):
             if d not in (ix, it):
@@ -116,14 +163,18 @@ def plot_slices(
             cmap="viridis",
         )
         finite = np.isfinite(sl)
-        if (
-            contour is not None
-            and finite.any()
-            and np.max(sl[finite]) >= contour
-            and len(xs) > 1
-            and len(ts) > 1
-        ):
-            ax.contour(xs, ts, sl.T, levels=[contour], colors="red", linewidths=1.0)
+        for level in levels:
+            if finite.any() and np.max(sl[finite]) >= level and len(xs) > 1 and len(ts) > 1:
+                style = CONTOUR_STYLES.get(level, dict(colors="red", linestyles="solid"))
+                ax.contour(xs, ts, sl.T, levels=[level], linewidths=1.0, **style)
+                # contour sets have no legend entry: a proxy line per level
+                ax.plot(
+                    [],
+                    [],
+                    color=style["colors"],
+                    ls=style["linestyles"],
+                    label=f"{100 * level:g} % contour",
+                )
 
         def _on_slice(indices, k=k):
             if ip is None:
@@ -137,6 +188,25 @@ def plot_slices(
             pts = _on_slice(group)
             if pts:
                 ax.scatter(grid.points[pts, ix], grid.points[pts, it], zorder=3, **style)
+        for g, (glabel, indices) in enumerate(groups):
+            style = GROUP_STYLES[g % len(GROUP_STYLES)]
+            ranks = [r for r, i in enumerate(indices, 1) if _on_slice([i])]
+            pts = _on_slice(indices)
+            if not pts:
+                continue
+            ax.scatter(
+                grid.points[pts, ix], grid.points[pts, it], zorder=3 + g, label=glabel, **style
+            )
+            for r, i in zip(ranks, pts):
+                ax.annotate(
+                    str(r),
+                    (grid.points[i, ix], grid.points[i, it]),
+                    xytext=(4 + 6 * g, 3),
+                    textcoords="offset points",
+                    fontsize=7,
+                    color="white",
+                    zorder=6,
+                )
         if chosen is not None and _on_slice([chosen]):
             ax.scatter(
                 grid.points[chosen, ix],
@@ -151,10 +221,10 @@ def plot_slices(
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("theta [deg]")
         ax.set_title(f"phi = {phi:g} deg" if phi is not None else "success estimate")
-    for k in range(n, rows * cols):
-        axes[k // cols][k % cols].axis("off")
+    for a in range(n, rows * cols):
+        axes[a // cols][a % cols].axis("off")
     if im is not None:
-        fig.colorbar(im, ax=axes, shrink=0.8, label="estimated success [%]")
+        fig.colorbar(im, ax=axes, shrink=0.8, label=label)
     handles, labels = [], []
     for ax in axes.ravel():
         for h, lab in zip(*ax.get_legend_handles_labels()):

@@ -343,7 +343,13 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     for i, v in summ.items():
         mean[i] = v[0]
     plots.plot_slices(
-        run.file("slices.png"), grid, mean, f"{cfg.name}: naive sampling ({len(rows)} simulations)"
+        run.file("slices.png"),
+        grid,
+        mean,
+        f"{cfg.name}: naive sampling ({len(rows)} simulations)",
+        contour=(0.95, 0.99),
+        only_populated=True,
+        label="naive success [%]",
     )
     wall, sessions = _wall(run)
     best = sorted(summ.items(), key=lambda kv: (-kv[1][0], -kv[1][2]))[:10]

@@ -25,7 +25,7 @@ import numpy as np
 
 from pih_drake.params import ParameterGrid
 from pih_drake.study import learners
-from pih_drake.study.config import StudyConfig
+from pih_drake.study.config import StudyConfig, naive_points
 from pih_drake.study.executors import Executor
 from pih_drake.study.rundir import RunDir, RunDirError
 from pih_drake.study.seeds import episode_seed, stage_rng
@@ -402,7 +402,7 @@ def _point_rep_key(row) -> tuple:
 
 def run_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool = True):
     grid = cfg.grid.build()
-    keys = naive_keys(grid, cfg.naive.points, cfg.naive.repeats)
+    keys = naive_keys(grid, naive_points(grid, cfg.naive), cfg.naive.repeats)
     return run_keyed(
         run,
         "naive",
