@@ -74,6 +74,28 @@ GROUP_STYLES = (
 )
 
 
+def slice_contours(xs: np.ndarray, ts: np.ndarray, sl: np.ndarray, level: float) -> list:
+    """Contour lines of one x-theta slice at a success level.
+
+    Args:
+        xs: (X,) x values of the slice's columns, mm.
+        ts: (T,) theta values of its rows, deg.
+        sl: (X, T) success estimate in [0, 1], NaN where unknown (masked).
+        level: the success level, e.g. 0.99.
+
+    Returns:
+        A list of (K, 2) arrays of (x_mm, theta_deg) vertices, linearly interpolated between
+        grid points (empty if the slice never reaches the level).
+    """
+    import contourpy
+
+    z = np.ma.masked_invalid(np.asarray(sl, dtype=float).T)
+    if len(xs) < 2 or len(ts) < 2 or z.count() == 0 or float(z.max()) < level:
+        return []
+    gen = contourpy.contour_generator(np.asarray(xs), np.asarray(ts), z)
+    return [np.asarray(line) for line in gen.lines(level) if len(line) > 1]
+
+
 def populated_slices(grid: ParameterGrid, mean: np.ndarray) -> list[int]:
     """Indices of the phi values whose x-theta slice holds at least one finite estimate."""
     names = grid.names
@@ -162,18 +184,16 @@ def plot_slices(
             vmax=100,
             cmap="viridis",
         )
-        finite = np.isfinite(sl)
         for level in levels:
-            if finite.any() and np.max(sl[finite]) >= level and len(xs) > 1 and len(ts) > 1:
-                style = CONTOUR_STYLES.get(level, dict(colors="red", linestyles="solid"))
-                ax.contour(xs, ts, sl.T, levels=[level], linewidths=1.0, **style)
-                # contour sets have no legend entry: a proxy line per level
+            style = CONTOUR_STYLES.get(level, dict(colors="red", linestyles="solid"))
+            for j, line in enumerate(slice_contours(xs, ts, sl, level)):
                 ax.plot(
-                    [],
-                    [],
+                    line[:, 0],
+                    line[:, 1],
                     color=style["colors"],
                     ls=style["linestyles"],
-                    label=f"{100 * level:g} % contour",
+                    lw=1.0,
+                    label=f"{100 * level:g} % contour" if j == 0 else None,
                 )
 
         def _on_slice(indices, k=k):
