@@ -76,7 +76,7 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
     p.add_argument(
         "--config",
         metavar="FILE",
-        help="study YAML, or a shipped study by name: paper (default), quick",
+        help="study YAML, or a shipped study by name: paper (default), quick, paper_map",
     )
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     p.add_argument("--seed", type=int, metavar="S", help="study seed")
