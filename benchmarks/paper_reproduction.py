@@ -96,8 +96,11 @@ def reference_map(rows: list[dict], size: int) -> tuple[np.ndarray, np.ndarray]:
     return k, n
 
 
-def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray) -> list[dict]:
-    """Table 1 of one study: its candidates with re-sampled and reference success."""
+def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray, mapped_phis=()) -> list[dict]:
+    """Table 1 of one study: its candidates with re-sampled and reference success.
+
+    ``mapped_phis``: the phi values of the map's slices (``on_map`` marks a candidate there).
+    """
     res = {int(r["index"]): r for r in read_csv(run / "resample.csv")}
     out = []
     for c in read_csv(run / "candidates.csv"):
@@ -116,6 +119,7 @@ def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray) -> list[dict]:
             "status": r.get("status", "") if r else "",
             "ref_n": int(n[i]),
             "ref_k": int(k[i]),
+            "on_map": float(c["phi_deg"]) in {float(v) for v in mapped_phis},
         }
         if row["ref_n"]:
             p = row["ref_k"] / row["ref_n"]
@@ -163,22 +167,27 @@ def print_table1(name: str, rows: list[dict]) -> dict:
             )
             in95, in99 = ("yes" if r["in95"] else "no"), ("yes" if r["in99"] else "no")
         else:
-            ref, in95, in99 = "off the map", "-", "-"
+            ref, in95, in99 = "not sampled", "-", "-"
         print(
-            f"| {r['rank']} | {r['x_mm']:.2f} | {r['theta_deg']:.1f} | {r['phi_deg']:.2f} "
+            f"| {r['rank']} | {r['x_mm']:.2f} | {r['theta_deg']:.1f} | {r['phi_deg']:.2f}"
+            f"{'' if r['on_map'] else ' *'} "
             f"| {_pct(r['estimate'])} +- {_pct(r['half_width'])} | {res} | {ref} | {in95} | {in99} |"
         )
-    on = [r for r in rows if r["ref_n"]]
+    ref = [r for r in rows if r["ref_n"]]
+    on = [r for r in ref if r["on_map"]]
     summary = {
         "candidates": len(rows),
+        "with_reference": len(ref),
         "on_map": len(on),
-        "in95": sum(r["in95"] for r in on),
-        "in99": sum(r["in99"] for r in on),
+        "in95": sum(r["in95"] for r in ref),
+        "in99": sum(r["in99"] for r in ref),
+        "in99_on_map": sum(r["in99"] for r in on),
     }
     print(
-        f"\n{name}: {summary['in99']} of {summary['on_map']} candidates on the mapped slices "
-        f"inside the 99 % contour, {summary['in95']} inside the 95 % contour "
-        f"({len(rows) - len(on)} of {len(rows)} off the mapped slices)"
+        f"\n{name}: {summary['in99']} of {len(ref)} candidates with a reference at or above 99 %"
+        f" (inside the 99 % contour), {summary['in95']} at or above 95 %; {len(on)} of"
+        f" {len(rows)} lie on the mapped slices ({summary['in99_on_map']} of them inside the"
+        " 99 % contour); * = off the mapped slices (reference from the extra naive runs)"
     )
     return summary
 
@@ -216,6 +225,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--default", type=Path, default=_find("paper"))
     ap.add_argument("--paper-method", type=Path, default=_find("paper-method"))
     ap.add_argument("--wilson", type=Path, default=_find("fig4-wilson"))
+    ap.add_argument(
+        "--extra",
+        type=Path,
+        nargs="*",
+        default=[p for p in [_find("paper-map-extra")] if p.is_dir()],
+        help="naive runs of candidates off the mapped slices (their reference in Table 1)",
+    )
     ap.add_argument("--out", type=Path, default=DOCS, help="folder of the figures and JSON")
     args = ap.parse_args(argv)
     from pih_drake.study.plots import plot_slices
@@ -248,6 +264,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{s['ge95']} inside 95 %, {s['any_success']} with any success"
         )
 
+    # Table 1's reference: the map, plus naive runs of the candidates off its slices
+    kt, nt = k.copy(), n.copy()
+    for run in args.extra:
+        ke, ne = reference_map(read_log(run, "naive"), len(grid))
+        kt, nt = kt + ke, nt + ne
+        print(f"- {run.name}: {int(ne.sum())} naive episodes at {int(np.sum(ne > 0))} more points")
     studies = {
         "default study (online CV)": args.default,
         "paper's method (fixed bandwidth)": args.paper_method,
@@ -257,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (run / "candidates.csv").is_file():
             print(f"\n{name}: {run} has no candidates yet")
             continue
-        rows = candidate_rows(run, k, n)
+        rows = candidate_rows(run, kt, nt, {float(phis[i]) for i in mapped})
         tables[name] = rows
         summary[name] = print_table1(name, rows)
         groups.append((name, tuple(r["index"] for r in rows)))

@@ -6,6 +6,7 @@ import yaml
 
 from benchmarks import paper_reproduction as PR
 from pih_drake.study.__main__ import main
+from pih_drake.study.config import load_study
 from pih_drake.study.rundir import RunDir
 
 FAST = ["--executor", "inline", "--no-progress", "--simulator", "surrogate"]
@@ -34,24 +35,36 @@ def test_reproduction_tables_come_from_the_map_and_the_studies(tmp_path, capsys)
     assert main(["naive", "--config", str(cfg), "--out", str(runs["map"]), *FAST]) == 0
     kde = ["learn", "--config", str(cfg), "--bandwidth-selection", "fixed"]
     assert main([*kde, "--out", str(runs["kde"]), *FAST]) == 0
+    grid = load_study(cfg).grid.build()
+    cands = [int(r["index"]) for r in PR.read_csv(runs["kde"] / "candidates.csv")]
+    off = [i for i in cands if grid.points[i, 2] not in (0.0, 11.25)]
+    extra = []
+    if off:  # the candidates off the mapped slices get their reference from a naive run
+        extra = [str(tmp_path / "extra")]
+        data = yaml.safe_load(cfg.read_text())
+        del data["naive"]["slices"]  # with slices, points off them are (rightly) refused
+        cfg2 = tmp_path / "extra.yaml"
+        cfg2.write_text(yaml.safe_dump(data))
+        pts = ",".join(map(str, off))
+        assert (
+            main(["naive", "--config", str(cfg2), "--points", pts, "--out", extra[0], *FAST]) == 0
+        )
     capsys.readouterr()
     out = tmp_path / "docs"
     args = ["--map", str(runs["map"]), "--default", str(runs["kde"]), "--paper-method"]
-    args += [str(runs["kde"]), "--wilson", str(runs["kde"]), "--out", str(out)]
+    args += [str(runs["kde"]), "--wilson", str(runs["kde"]), "--out", str(out), "--extra", *extra]
     assert PR.main(args) == 0
     text = capsys.readouterr().out
     assert "126 naive episodes over 126 grid points, 1-1 per point" in text
     summary = json.loads((out / "paper_reproduction.json").read_text())
-    # every candidate of the study is in Table 1 with the map's own count at its grid point
+    # every candidate is in Table 1 with the naive runs' own count at its grid point
     naive = RunDir(runs["map"]).log("naive").read()
-    cands = [
-        int(line.split(",")[1])
-        for line in (runs["kde"] / "candidates.csv").read_text().splitlines()[1:]
-    ]
-    on_map = [i for i in cands if any(r["index"] == i for r in naive)]
+    if extra:
+        naive += RunDir(extra[0]).log("naive").read()
     s = summary["default study (online CV)"]
-    assert s["candidates"] == 4 and s["on_map"] == len(on_map)
-    full = [i for i in on_map if all(r["success"] for r in naive if r["index"] == i)]
+    assert s["candidates"] == 4 and s["with_reference"] == 4
+    assert s["on_map"] == 4 - len(off)
+    full = [i for i in cands if all(r["success"] for r in naive if r["index"] == i)]
     assert s["in99"] == len(full)  # a success at the point (1 of 1): inside the 99 % contour
     for name in ("KDE, paper's method", "Wilson score"):
         assert summary[f"fig4 {name}"]["simulations"] == 160
