@@ -203,7 +203,9 @@ def plot_figure4(path: Path, curves: dict) -> None:
     for name, c in curves.items():
         it = np.arange(1, len(c["outcomes"]) + 1)
         col = colors.get(name, "tab:green")
-        a1.plot(it, 100 * rolling_success(c["outcomes"], WINDOW), color=col, lw=1.0, label=name)
+        full = it >= WINDOW  # as in the crossings: once a full window exists
+        roll = 100 * rolling_success(c["outcomes"], WINDOW)
+        a1.plot(it[full], roll[full], color=col, lw=1.0, label=name)
         a2.plot(it, c["candidates"], color=col, lw=1.3, label=name)
     for y in (80, 90):
         a1.axhline(y, color="grey", lw=0.6, ls=":")
@@ -289,8 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         fig5,
         grid,
         mean,
-        f"Reference map: naive sampling, {int(n[mapped].min()) if len(mapped) else 0}+ episodes"
-        " per point, with the studies' candidates (the paper's Figure 5)",
+        f"Reference map (naive, {int(n[mapped].min()) if len(mapped) else 0}+ episodes per point)"
+        " and the studies' candidates",
         contour=(0.95, 0.99),
         groups=tuple(groups),
         only_populated=True,
