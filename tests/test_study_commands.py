@@ -129,6 +129,36 @@ def test_naive_slices_with_points_keep_only_the_points_on_the_slices(tmp_path):
     assert naive_points(grid, cfg.naive).tolist() == expect
 
 
+def test_archived_run_with_a_gzipped_log_reports_and_refuses_to_resume(tmp_path, capsys):
+    import gzip
+
+    run = tmp_path / "naive"
+    args = ["naive", "--config", str(_study(tmp_path)), "--points", "5,17,2000", *FAST]
+    assert main([*args, "--out", str(run)]) == 0
+    table = (run / "naive.csv").read_text()
+    rows = RunDir(run).log("naive").read()
+    log = run / "naive.jsonl"
+    (run / "naive.jsonl.gz").write_bytes(gzip.compress(log.read_bytes()))
+    log.unlink()
+    (run / "naive.samples.csv").unlink()
+    (run / "naive.csv").unlink()
+    assert RunDir(run).log("naive").read() == rows
+    assert main(["report", str(run)]) == 0
+    assert (run / "naive.csv").read_text() == table  # rebuilt from the compressed log
+    report = (run / "report.md").read_text()
+    assert "[naive.jsonl.gz](naive.jsonl.gz)." in report and "naive.samples.csv" not in report
+    assert not (run / "naive.jsonl").exists() and not (run / "naive.samples.csv").exists()
+    # an archived run that is not finished cannot go on before its log is gunzipped
+    lines = gzip.decompress((run / "naive.jsonl.gz").read_bytes()).splitlines(keepends=True)
+    (run / "naive.jsonl.gz").write_bytes(gzip.compress(b"".join(lines[:4])))
+    capsys.readouterr()
+    assert main(["naive", "--resume", str(run), "--executor", "inline", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0].endswith("gunzip it to continue the run")
+    assert not (run / "naive.jsonl").exists() and len(RunDir(run).log("naive").read()) == 4
+
+
 def test_resample_command_adds_repetitions_and_keeps_the_old_ones(learn_run, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(learn_run, run)

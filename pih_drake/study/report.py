@@ -66,8 +66,8 @@ def _wall(run: RunDir) -> tuple[float, list[dict]]:
                 if times is None:  # the rows' times, read once
                     times = [
                         float(r["t"])
-                        for log in run.path.glob("*.jsonl")
-                        for r in run.log(log.stem).read()
+                        for log in [*run.path.glob("*.jsonl"), *run.path.glob("*.jsonl.gz")]
+                        for r in run.log(log.name.split(".")[0]).read()
                         if isinstance(r.get("t"), (int, float))
                     ]
                 end = start_of(sessions[i + 1]) if i + 1 < len(sessions) else math.inf
@@ -75,6 +75,15 @@ def _wall(run: RunDir) -> tuple[float, list[dict]]:
                 s["wall_s"], s["status"] = last - start, "killed"
         total += float(s.get("wall_s") or 0.0)
     return total, sessions
+
+
+def _log_links(run: RunDir, stage: str, flat: str) -> str:
+    """Links to a stage's log and its flattened CSV, as they are on disk."""
+    log = run.log(stage)
+    links = [f"[{log.name}]({log.name})"]
+    if run.file(flat).is_file():
+        links.append(f"[{flat}]({flat})")
+    return ", ".join(links) + "."
 
 
 def _fmt_s(s: float) -> str:
@@ -155,7 +164,7 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
     grid = cfg.grid.build()
     learner, batches = load_learn_state(run, cfg, grid)
     rows = [r for b in batches for r in b]
-    if rows:
+    if rows and not run.log("learn").archived:  # an archived run keeps only its log
         tables.write_samples_csv(run, "learn", rows)
     cands = candidates_table(learner, grid, cfg.resample.candidates)
     tables.write_candidates(run, cands)
@@ -227,8 +236,8 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         " per episode (worker wall time)."
         if wall > 0
         else f"- Wall time: not finished ({len(sessions)} session(s)).",
-        "- Resolved config: [config.yaml](config.yaml); sample log: [learn.jsonl](learn.jsonl),"
-        " [samples.csv](samples.csv).",
+        "- Resolved config: [config.yaml](config.yaml); sample log: "
+        + _log_links(run, "learn", "samples.csv"),
         "",
         "## Chosen parameter set",
         "",
@@ -337,7 +346,7 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     for i, (p, hw, n, k) in sorted(summ.items()):
         table.append([i, *grid.params(i).as_dict().values(), n, k, p, hw])
     atomic_write_text(run.file("naive.csv"), tables.csv_text(header, table))
-    if rows:
+    if rows and not run.log("naive").archived:
         tables.write_samples_csv(run, "naive", rows)
     mean = np.full(len(grid), np.nan)
     for i, v in summ.items():
@@ -359,7 +368,8 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
         f"- {len(rows)} simulations over {len(summ)} grid points ({cfg.naive.repeats} each planned),"
         f" simulator {cfg.simulator.backend}, seed {cfg.seed}.",
         f"- Wall time {_fmt_s(wall)} over {len(sessions)} session(s).",
-        "- Per-point table: [naive.csv](naive.csv); samples: [naive.jsonl](naive.jsonl).",
+        "- Per-point table: [naive.csv](naive.csv); samples: "
+        + _log_links(run, "naive", "naive.samples.csv"),
         "",
         "![slices](slices.png)",
         "",

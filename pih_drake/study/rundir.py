@@ -134,8 +134,15 @@ def row_problem(row: Any) -> str | None:
     return None
 
 
+#: Largest decompressed size of an archived (``.jsonl.gz``) log: a run directory is data.
+MAX_ARCHIVED_LOG_BYTES = 1 << 30
+
+
 class SampleLog:
     """An append-only JSONL log of simulations, one object per line.
+
+    An archived run (committed or mailed) may hold the log gzip-compressed instead,
+    ``<stage>.jsonl.gz``: it reads the same, and refuses to be written (gunzip it first).
 
     Args:
         path: the ``.jsonl`` file (created on the first append).
@@ -143,6 +150,39 @@ class SampleLog:
 
     def __init__(self, path: Path):
         self.path = Path(path)
+        self.gz = self.path.with_name(self.path.name + ".gz")
+
+    @property
+    def archived(self) -> bool:
+        """Only the compressed ``.jsonl.gz`` exists."""
+        return not self.path.exists() and self.gz.is_file()
+
+    @property
+    def name(self) -> str:
+        """File name of the log as it is on disk (for links in reports)."""
+        return self.gz.name if self.archived else self.path.name
+
+    def _writable(self) -> None:
+        if self.archived:
+            raise RunDirError(
+                f"{self.gz}: the log is compressed (an archived run); gunzip it to continue the run"
+            )
+
+    def _bytes(self) -> bytes:
+        if not self.archived:
+            return self.path.read_bytes()
+        import gzip
+
+        with gzip.open(self.gz, "rb") as f:
+            try:
+                data = f.read(MAX_ARCHIVED_LOG_BYTES + 1)
+            except (OSError, EOFError) as e:
+                raise RunDirError(f"{self.gz}: not a readable gzip file ({e})") from None
+        if len(data) > MAX_ARCHIVED_LOG_BYTES:
+            raise RunDirError(
+                f"{self.gz}: decompresses to more than {MAX_ARCHIVED_LOG_BYTES} bytes"
+            )
+        return data
 
     def read(self, repair: bool = False) -> list[dict]:
         """All complete rows. A torn last line is ignored (and cut off if ``repair``).
@@ -151,9 +191,9 @@ class SampleLog:
             RunDirError: a line other than the last does not parse (the file was edited), or
                 a row has a wrong type or value (:func:`row_problem`); names the line.
         """
-        if not self.path.exists():
+        if not self.path.exists() and not self.archived:
             return []
-        data = self.path.read_bytes()
+        data = self._bytes()
         rows: list[dict] = []
         good_end = 0
         pos = 0
@@ -176,7 +216,7 @@ class SampleLog:
             rows.append(row)
             pos = nl + 1
             good_end = pos
-        if repair and good_end < len(data):
+        if repair and good_end < len(data) and not self.archived:
             print(
                 f"note: {self.path}: cut off a torn last line ({len(data) - good_end} bytes,"
                 " a write the process was killed in)",
@@ -186,6 +226,7 @@ class SampleLog:
         return rows
 
     def truncate_bytes(self, size: int) -> None:
+        self._writable()
         with open(self.path, "r+b") as f:
             f.truncate(size)
             f.flush()
@@ -193,6 +234,7 @@ class SampleLog:
 
     def rewrite(self, rows: list[dict]) -> None:
         """Replace the log by ``rows`` atomically (used to drop an incomplete batch)."""
+        self._writable()
         text = "".join(json.dumps(_json_safe(r), separators=(",", ":")) + "\n" for r in rows)
         atomic_write_text(self.path, text)
 
@@ -200,6 +242,7 @@ class SampleLog:
         """Append ``rows`` in one write and fsync them before returning."""
         if not rows:
             return
+        self._writable()
         text = "".join(json.dumps(_json_safe(r), separators=(",", ":")) + "\n" for r in rows)
         new = not self.path.exists()
         with open(self.path, "ab") as f:
