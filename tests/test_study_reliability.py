@@ -99,6 +99,31 @@ def test_resume_refuses_an_edited_config_naming_the_first_changed_field(tmp_path
     assert len(RunDir(run).log("learn").read()) == 32
 
 
+def test_a_run_from_before_a_new_option_existed_still_resumes_and_reports(tmp_path, capsys):
+    import json
+
+    from pih_drake.study.rundir import config_hash
+
+    run = tmp_path / "run"
+    study = _study(tmp_path, iterations=24)
+    assert main(["learn", "--config", str(study), "--out", str(run), *INLINE]) == 0
+    meta_path = run / "run.json"
+    meta = json.loads(meta_path.read_text())
+    # as written by the version before naive.slices existed
+    del meta["config_identity"]["naive"]["slices"]
+    meta["config_sha256"] = config_hash(meta["config_identity"])
+    meta_path.write_text(json.dumps(meta))
+    _edit_config(run, lambda d: d["naive"].pop("slices"))
+    assert main(["report", str(run)]) == 0
+    assert main(["learn", "--resume", str(run), "--iterations", "32", *INLINE]) == 0
+    assert len(RunDir(run).log("learn").read()) == 32
+    # but setting the new option on that run is a change of its config
+    _edit_config(run, lambda d: d["naive"].update(slices={"phi_deg": [0.0]}))
+    capsys.readouterr()
+    code, err = _err(capsys, ["report", str(run)])
+    assert code == 2 and len(err) == 1 and "config.yaml: naive.slices (None when" in err[0], err
+
+
 _BOMB = (
     "a: &a [x, x, x, x, x, x, x, x, x]\n"
     + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))

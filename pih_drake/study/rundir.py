@@ -383,7 +383,9 @@ class RunDir:
     def check_config(self, cfg: StudyConfig) -> None:
         """Refuse a config.yaml edited since the run started (run.json's ``config_sha256``).
 
-        Runs written before the hash existed are not checked.
+        Runs written before the hash existed are not checked. A field that a later version
+        added, absent from the run's stored identity and null in the config now (an option that
+        is off), is no change: runs keep working across upgrades.
 
         Raises:
             ConfigError: one line naming the first differing field.
@@ -394,8 +396,11 @@ class RunDir:
         if stored is None or config_hash(identity) == stored:
             return
         old = meta.get("config_identity")
+        intact = isinstance(old, dict) and config_hash(old) == stored
         diff = first_difference(old, identity) if isinstance(old, dict) else None
-        if diff is None or config_hash(old) != stored:
+        if intact and diff is None:
+            return  # only fields added since, all null
+        if diff is None or not intact:
             what = "its config"
         else:
             what = (
