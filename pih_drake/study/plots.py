@@ -252,7 +252,9 @@ def plot_slices(
                 handles.append(h)
                 labels.append(lab)
     if handles:
-        fig.legend(handles, labels, loc="lower right", fontsize=8)
+        fig.legend(
+            handles, labels, loc="outside lower center", ncols=min(len(handles), 4), fontsize=8
+        )
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
