@@ -1,5 +1,5 @@
-# A first-contact study that ends with a certified parameter set (5.1 min on the 2-core
-# machine while other jobs loaded it, load average ~4; BENCHMARKS.md, "Studies").
+# A first-contact study that ends with a certified parameter set: 2.5 min on the idle 2-core
+# machine (5.1 min while other jobs loaded it; BENCHMARKS.md, "Studies").
 #   python -m pih_drake.study learn --config quick        (or --config studies/quick.yaml)
 # Why these numbers (measured: BENCHMARKS.md, "Studies"):
 # - grid: the phi = 0 slice of the paper's grid at the paper's spacing, 35 x 23 = 805 points.
