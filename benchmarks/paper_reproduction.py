@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import gzip
 import json
 import sys
 from pathlib import Path
@@ -38,6 +37,8 @@ import numpy as np
 from pih_drake.learning.binomial import wilson_interval
 from pih_drake.learning.history import figure4_crossings, rolling_success
 from pih_drake.params import ParameterGrid
+from pih_drake.study.rundir import RunDir, SampleLog
+from pih_drake.study.selection import naive_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -54,30 +55,13 @@ def _find(name: str) -> Path:
 
 
 def read_log(run: Path, stage: str) -> list[dict]:
-    """Rows of ``stage.jsonl`` (or ``.jsonl.gz``); a torn last line (a running writer) is left."""
-    p = run / f"{stage}.jsonl"
-    if p.is_file():
-        text = p.read_text(encoding="utf-8")
-    elif p.with_suffix(".jsonl.gz").is_file():
-        text = gzip.decompress(p.with_suffix(".jsonl.gz").read_bytes()).decode("utf-8")
-    else:
-        return []
-    rows = []
-    for line in text.splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
-    return rows
+    """The stage's logged rows (``SampleLog``: a ``.jsonl.gz`` too; a torn last line left)."""
+    return SampleLog(run / f"{stage}.jsonl").read()
 
 
 def read_grid(run: Path) -> ParameterGrid:
-    """The run's grid from its resolved config (safe YAML: a run directory is data)."""
-    import yaml
-
-    cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
-    g = cfg["grid"]
-    return ParameterGrid.from_config(g["axes"], g.get("fixed"))
+    """The run's grid, from its config as the study layer opens it (safe, type-checked)."""
+    return RunDir.open(run)[1].grid.build()
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -87,12 +71,11 @@ def read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def reference_map(rows: list[dict], size: int) -> tuple[np.ndarray, np.ndarray]:
-    """(successes, episodes) per grid index of naive rows."""
-    k, n = np.zeros(size, int), np.zeros(size, int)
-    for r in rows:
-        n[r["index"]] += 1
-        k[r["index"]] += bool(r["success"])
+def reference_map(rows: list[dict], grid: ParameterGrid) -> tuple[np.ndarray, np.ndarray]:
+    """(successes, episodes) per grid index of naive rows (``naive_summary``'s counts)."""
+    k, n = np.zeros(len(grid), int), np.zeros(len(grid), int)
+    for i, (_p, _hw, ni, ki) in naive_summary(grid, rows, 1.96).items():
+        n[i], k[i] = ni, ki
     return k, n
 
 
@@ -240,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
 
     grid = read_grid(args.map)
     naive = read_log(args.map, "naive")
-    k, n = reference_map(naive, len(grid))
+    k, n = reference_map(naive, grid)
     mapped = np.flatnonzero(n)
     print(f"# The paper's section 6.1 on the Drake cell\n\n## Reference map ({args.map.name})\n")
     print(
@@ -269,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     # Table 1's reference: the map, plus naive runs of the candidates off its slices
     kt, nt = k.copy(), n.copy()
     for run in args.extra:
-        ke, ne = reference_map(read_log(run, "naive"), len(grid))
+        ke, ne = reference_map(read_log(run, "naive"), grid)
         kt, nt = kt + ke, nt + ne
         print(f"- {run.name}: {int(ne.sum())} naive episodes at {int(np.sum(ne > 0))} more points")
     studies = {

@@ -351,9 +351,10 @@ def _check_grid(cfg: StudyConfig) -> ParameterGrid:
             f"naive.slices: {name!r} must be a grid axis ({', '.join(grid.names)})",
         )
         axis = grid.axes[grid.names.index(name)]
-        for v in values:
+        on_axis = _matches(axis, values, axis.values).any(axis=0)
+        for v, ok in zip(values, on_axis):
             _require(
-                bool(np.any(np.isclose(axis.values, v, rtol=0.0, atol=_tol(axis)))),
+                bool(ok),
                 f"naive.slices.{name} must hold grid values of {name} ({axis.lo:g} to {axis.hi:g}"
                 f" in {axis.steps} steps), got {v:g}",
             )
@@ -362,8 +363,10 @@ def _check_grid(cfg: StudyConfig) -> ParameterGrid:
     return grid
 
 
-def _tol(axis: GridAxis) -> float:
-    return max(1e-6 * axis.step, 1e-9)
+def _matches(axis: GridAxis, values, col: np.ndarray) -> np.ndarray:
+    """(len(col), len(values)) bool: which of ``col`` equal which slice value on ``axis``."""
+    tol = max(1e-6 * axis.step, 1e-9)
+    return np.isclose(col[:, None], np.asarray(values, float)[None, :], rtol=0.0, atol=tol)
 
 
 def naive_points(grid: ParameterGrid, naive: NaiveConfig) -> np.ndarray:
@@ -371,11 +374,7 @@ def naive_points(grid: ParameterGrid, naive: NaiveConfig) -> np.ndarray:
     idx = np.arange(len(grid)) if naive.points is None else np.asarray(naive.points, int)
     for name, values in (naive.slices or {}).items():
         axis = grid.axes[grid.names.index(name)]
-        col = grid.points[idx, grid.names.index(name)]
-        keep = np.isclose(
-            col[:, None], np.asarray(values, float)[None, :], rtol=0.0, atol=_tol(axis)
-        ).any(axis=1)
-        idx = idx[keep]
+        idx = idx[_matches(axis, values, grid.points[idx, grid.names.index(name)]).any(axis=1)]
     return idx
 
 
