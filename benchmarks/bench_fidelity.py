@@ -433,7 +433,8 @@ def main(argv: list[str] | None = None) -> int:
     cand = {"sim": _parse_overrides(a.sim), "scenario": _parse_overrides(a.scenario)}
     if a.command == "early-check":
         # The candidate without the early-success rule: does any episode that fails in the
-        # end reach a depth in movement 3 at which an early rule would have called it a success?
+        # end get its whole end face as deep past the entry face as an early rule would call a
+        # success?
         cand["sim"]["early_success_depth_m"] = None
     name = "candidate-" + conf_hash(cand)
     print(f"candidate {name}: {json.dumps(cand)}")
@@ -473,20 +474,32 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def early_check(rows: list[dict]) -> dict:
-    """Failures by the deepest point they reached once only straight motion was left."""
+    """Failures by the deepest point their whole end face reached past the entry face.
+
+    ``insert_depth_mm`` is the largest depth of the end face's shallowest rim point past the
+    entry face with its centre inside the bore, in any movement: what the early success
+    rule compares with ``early_success_depth_m``. A rule at depth d is wrong for a failure
+    that got that deep.
+    """
     fails = [r for r in rows if not r["success"]]
     deep = [r["insert_depth_mm"] for r in fails if r["insert_depth_mm"] == r["insert_depth_mm"]]
     out = {"failures": len(fails), "max_failure_insert_depth_mm": max(deep, default=None)}
     print(
-        f"early-stop check: {len(fails)} failures; {len(deep)} of them had the end face inside "
-        f"the bore in the straight part; deepest {max(deep, default=float('nan')):.2f} mm"
+        f"early-stop check: {len(fails)} failures; {len(deep)} of them had the end-face centre "
+        f"inside the bore; the deepest whole end face got {max(deep, default=float('nan')):.3f}"
+        " mm past the entry face"
     )
-    for d in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0):
+    for d in (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 4.0):
         n = sum(x >= d for x in deep)
         out[f"failures_at_or_below_{d:g}mm"] = n
         print(f"  an early success at {d:g} mm would have been wrong for {n} of them")
     succ = [r["insert_depth_mm"] for r in rows if r["success"]]
     print(f"  {len(succ)} successes (all reach the success depth)")
+    starts = [r.get("start_time_s", 0.0) for r in rows]
+    out["started_at_0"] = sum(t == 0.0 for t in starts)
+    print(
+        f"  {out['started_at_0']} of {len(rows)} episodes simulated from t = 0 (a start in contact)"
+    )
     return out
 
 

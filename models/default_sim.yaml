@@ -12,8 +12,9 @@ time_step_s: null         # null: the scenario's sim.time_step_s
 motion: null              # null: models/default_motion.yaml (trajectory timing)
 record_fps: 30.0          # frame rate of Meshcat replays
 # Cheaper episodes with the same outcomes (docs/simulation.md, "Speed"; benchmarks/bench_fidelity.py):
-start_clearance_m: 0.0015 # skip the free approach: start where a pipe inflated by 1.5 mm (> the
-                          #   largest grasp offset 0.69 mm + both 0.1 mm margins) could first touch
-early_success_depth_m: 0.004  # movement 3: certain at 4 mm while the arm keeps up (the deepest
-                              #   failure of 1260 fidelity pairs reached 0.02 mm there)
+start_clearance_m: 0.0005 # skip the free approach: start where this pipe (its actual grasp offset)
+                          #   inflated by 0.5 mm (> both 0.1 mm contact margins) could first touch
+early_success_depth_m: 0.0005 # certain once the whole end face is 0.5 mm past the entry face,
+                              #   inside the bore, while the arm keeps up (in any movement; no
+                              #   failure of the 1260 fidelity pairs got past it by 0.06 mm)
 penetration_every: 10     # the penetration diagnostic (a Python loop) every 10th step

@@ -1,8 +1,12 @@
 """Ideal pipe against ideal fitting in the x_H-z_H section: first touch and penetration.
 
-The whole action lies in the x_H-z_H plane, and the parts' extreme points towards each other
-lie in that plane too (a tilted cylinder's cross-section is an ellipse whose extreme point
-along x_H is on the x_H axis), so the section decides contact between the ideal parts:
+The whole action lies in the x_H-z_H plane, and for a pipe near the bore axis the parts'
+extreme points towards each other lie in that plane too (a tilted cylinder's cross-section is
+an ellipse whose extreme point along x_H is on the x_H axis), so the section decides contact
+between the ideal parts there. Not always: a pipe whose end face crosses the entry plane far
+off the axis (|x| of a few millimetres) can first touch the edge at the bore's sides, out of
+the plane, where the section still sees a gap; ``pih_drake.clearance`` bounds the 3D distance
+for what must be certain (where an episode may start). The section is used for planning:
 
 * pipe: the rectangle of width 2r behind the end face. With the end-face centre ``c`` and
   tilt ``theta`` (``z_P = (-sin theta, -cos theta)`` in (x, z)), its end rim points are

@@ -24,9 +24,11 @@ Outcome (``SimSettings``, numbers in models/default_sim.yaml, reasons in ``REASO
 
 * ``inserted``: the end-face centre is inside the bore, at least ``success_depth_m`` past the
   entry face of the (moving) fitting, once only straight motion along the bore axis is left
-  (movement 3, or any time for theta = 0), or at the end of the path; in that straight part
-  already at ``early_success_depth_m`` while the arm keeps up with its command (no episode of
-  the fidelity set that got that deep failed afterwards: docs/simulation.md, "Speed").
+  (movement 3, or any time for theta = 0), or at the end of the path; or earlier, in any
+  movement, once the whole end face (its shallowest rim point) is ``early_success_depth_m``
+  past the entry face inside the bore while the arm keeps up with its command (no episode of
+  the fidelity set whose end face got past the entry face by even a tenth of that failed
+  afterwards: docs/simulation.md, "Cost and speed").
 * ``jammed``: the TCP lags its command by more than ``jam_lag_m`` for ``jam_timeout_s``
   (the pipe is stopped by the fitting while the robot pushes on).
 * ``excessive_force``: the contact force on the pipe, averaged over ``force_window_s``,
@@ -85,10 +87,11 @@ class SimSettings:
     #: Start the simulation in movement 1 where a pipe inflated by this much (>= the largest
     #: grasp offset plus both hydroelastic margins) could first touch the ideal fitting; the
     #: free approach before it is skipped. null: simulate the whole path.
-    start_clearance_m: Annotated[float | None, between(0.0, 0.01, null=True)] = 0.0015
-    #: In movement 3 (parallel pipe, straight push) the insertion is certain once the end
-    #: face is this deep while the arm keeps up with its command (null: at success_depth_m).
-    early_success_depth_m: Annotated[float | None, between(1e-4, 0.5, null=True)] = 0.004
+    start_clearance_m: Annotated[float | None, between(0.0, 0.01, null=True)] = 0.0005
+    #: The insertion is certain, in any movement, once the whole end face (its shallowest rim
+    #: point) is this far past the entry face, inside the bore, while the arm keeps up with
+    #: its command. null: only at success_depth_m in movement 3.
+    early_success_depth_m: Annotated[float | None, between(1e-4, 0.5, null=True)] = 0.0005
     #: Estimate the penetration (a diagnostic, a Python loop) every n-th step.
     penetration_every: Annotated[int, between(1, 1000)] = 10
 
@@ -114,12 +117,15 @@ class EpisodeResult:
         peak_travel_m: largest upward travel of the fitting on its slide.
         max_penetration_m: largest penetration estimated from the peak hydroelastic pressure
             (``p_max / E * pipe radius``; the pipe's pressure field is E at its axis).
-        insert_depth_m: largest depth reached once only straight motion was left (movement
-            3, any time for theta = 0) with the end face inside the bore (NaN: never).
+        insert_depth_m: largest depth of the whole end face (its shallowest rim point:
+            ``depth - pipe radius * sin(tilt)``) past the entry face, with its centre inside
+            the bore, at any time; what the early success rule compares (NaN: never).
         start_time_s: path time at which the simulation started (the free approach before
             it is skipped, ``SimSettings.start_clearance_m``).
         sim_time_s: simulated time at the end of the episode.
         contact_time_s: simulated time with the pipe in contact (the costly part).
+        first_contact_s: time of the first step with a contact force on the pipe (NaN:
+            none).
         wall_time_s: wall-clock time of the episode (planning included).
         perturbation: the grasp offsets of this seed.
         message: detail for ``sim_error`` / ``unreachable`` (empty otherwise).
@@ -138,6 +144,7 @@ class EpisodeResult:
     start_time_s: float = 0.0
     sim_time_s: float = 0.0
     contact_time_s: float = 0.0
+    first_contact_s: float = float("nan")
     wall_time_s: float = 0.0
     perturbation: GraspPerturbation = field(default_factory=GraspPerturbation)
     message: str = ""
@@ -360,7 +367,8 @@ class EpisodeRunner:
         t_start = 0.0
         if st.start_clearance_m is not None and planned:
             dt = self.time_step_s
-            t_start = math.floor(path.first_contact_time(st.start_clearance_m) / dt) * dt
+            t_c = path.first_contact_time(st.start_clearance_m, offset_m=pert.as_m())
+            t_start = math.floor(t_c / dt) * dt
         mon = self._advance(rig, pp, q, pert, t_start, t_cmd, p_cmd, t_insert, T_end, t0, record)
         if mon.reason == "restart":  # in contact at the start: simulate the whole approach
             t_start = 0.0
@@ -385,6 +393,7 @@ class EpisodeRunner:
             start_time_s=t_start,
             sim_time_s=float(rig.context.get_time()),
             contact_time_s=mon.contact_steps * self.time_step_s,
+            first_contact_s=mon.first_contact,
             wall_time_s=time.perf_counter() - t0,
             message=mon.message,
         )
@@ -470,10 +479,10 @@ class _Monitor:
         self.max_pen = 0.0
         self.lag_since: float | None = None
         self.contact_steps = 0
+        self.first_contact = float("nan")
         self.last_step = self.n0 - 1
         self.t_start = float(t_start)
-        d_early = st.early_success_depth_m
-        self.d_insert = d_early if d_early is not None else st.success_depth_m
+        self.d_early = st.early_success_depth_m
 
     def __call__(self, context):
         t = context.get_time()
@@ -484,7 +493,8 @@ class _Monitor:
             return self._ok()
         self.last_step = n
         rig, st, pc = self.rig, self.st, self.rig.plant_context
-        p = self.P.CalcPose(pc, self.H).translation()
+        X_HP = self.P.CalcPose(pc, self.H)
+        p = X_HP.translation()
         depth, lateral = float(-p[2]), math.hypot(p[0], p[1])
         self.depth, self.lateral = depth, lateral
         if not (math.isfinite(depth) and math.isfinite(lateral)):
@@ -494,8 +504,11 @@ class _Monitor:
         # contact force on the pipe (only the fitting touches anything)
         cr = rig.contact_port.Eval(pc)
         nh = cr.num_hydroelastic_contacts()
-        if self.k == 0 and self.t_start > 0.0 and nh + cr.num_point_pair_contacts() > 0:
-            self.reason = "restart"  # the skipped approach was not free: start again at 0
+        # The contact results of the first step are those of the starting configuration (the
+        # sampled results before it are the reset context's): any contact there means the
+        # skipped approach was not free, so start again at 0.
+        if n == self.n0 + 1 and self.t_start > 0.0 and nh + cr.num_point_pair_contacts() > 0:
+            self.reason = "restart"
             return self._done()
         f = 0.0
         pen_now = rig.pipe_E and self.k % st.penetration_every == 0
@@ -510,6 +523,8 @@ class _Monitor:
         for i in range(cr.num_point_pair_contacts()):
             f += math.hypot(*cr.point_pair_contact_info(i).contact_force())
         if f > 0.0:
+            if self.contact_steps == 0:
+                self.first_contact = t
             self.contact_steps += 1
         w = self.window
         slot = self.k % len(w)
@@ -523,13 +538,18 @@ class _Monitor:
             # it) is a jam; wedged inside the bore, the force itself is the failure.
             self.reason = "excessive_force" if depth > st.jam_lag_m else "jammed"
             return self._done()
-        if t >= self.t_insert and lateral < self.bore_r:
-            if math.isnan(self.insert_depth) or depth > self.insert_depth:
-                self.insert_depth = depth
-            # Certain: deep enough, or (early rule) past the early depth while the arm keeps
-            # up with its command (not being stalled by the fitting).
-            certain = depth >= st.success_depth_m or (
-                depth >= self.d_insert and self.lag_since is None
+        if lateral < self.bore_r:
+            # The shallowest point of the end-face rim: the centre's depth less r sin(tilt),
+            # tilt the angle between the pipe axis z_P and the bore axis z_H.
+            cz = X_HP.rotation().matrix()[2, 2]
+            rim = depth - self.pipe_r * math.sqrt(max(0.0, 1.0 - cz * cz))
+            if math.isnan(self.insert_depth) or rim > self.insert_depth:
+                self.insert_depth = rim
+            # Certain: deep enough once only straight motion is left, or (early rule) the whole
+            # end face past the entry by the early depth while the arm keeps up with its
+            # command (not being stalled by the fitting).
+            certain = (t >= self.t_insert and depth >= st.success_depth_m) or (
+                self.d_early is not None and rim >= self.d_early and self.lag_since is None
             )
             if certain and (st.stop_at_success or t >= self.T_end):
                 self.reason = "inserted"

@@ -50,8 +50,8 @@ from typing import Literal
 
 import numpy as np
 
+from pih_drake import clearance, section
 from pih_drake import kinematics as K
-from pih_drake import section
 from pih_drake.config import ConfigError, load_file
 from pih_drake.kinematics import DEFAULT_BRANCH, JointPath, follow_branch  # noqa: F401 (API)
 from pih_drake.params import ActionParams, ParameterError
@@ -207,6 +207,15 @@ class Profile:
                 self.duration = 2 * self.t_acc
             self.a = self.v_peak / self.t_acc
 
+    @property
+    def peak_rate(self) -> float:
+        """Largest |velocity| over the motion (units of ``distance`` per second)."""
+        if self.duration == 0.0:
+            return 0.0
+        if self.kind == "quintic":
+            return 15.0 / 8.0 * self.distance / self.duration
+        return self.v_peak
+
     def position(self, t: float) -> float:
         """Position at scalar time ``t`` (fast path of ``__call__`` for one time)."""
         T, D = self.duration, self.distance
@@ -359,45 +368,59 @@ class InsertionPath:
         X = self.poses_at(np.linspace(t0, t1, samples))
         return max(0.0, max(self._penetration(Xi) for Xi in X))
 
-    def first_contact_time(self, clearance_m: float, tol_m: float = 2e-4) -> float:
-        """A time before which no pipe displaced by up to ``clearance_m`` touches the fitting.
+    def first_contact_time(
+        self,
+        clearance_m: float,
+        offset_m: tuple[float, float] = (0.0, 0.0),
+        tol_m: float = 1e-4,
+    ) -> float:
+        """A time before which the pipe stays farther than ``clearance_m`` from the fitting.
 
-        A pipe displaced sideways in the gripper by at most ``clearance_m`` lies inside the
-        ideal pipe inflated to radius ``r + clearance_m`` (the offsets are perpendicular to
-        its axis), so none touches the ideal fitting before the inflated one does. Movement 1
-        is a pure translation at speed <= ``timing.linear_speed_m_s``, so time can advance by
-        the separating-axis gap (a lower bound of the distance) over that speed without
-        missing a contact (conservative advancement). Stops once the gap is below ``tol_m``.
+        The pipe is displaced in the gripper by ``offset_m`` = (dx, dy) along its own x_P /
+        y_P axes; the fitting is the ideal one at rest. The distance is bounded from below in
+        3D (``pih_drake.clearance.gap_lower_bound``), and time advances by that bound less
+        ``clearance_m`` over a bound of the speed of every pipe point (conservative
+        advancement): movement 1 is a translation at <= ``timing.linear_speed_m_s``;
+        movement 2 turns the pipe about its fixed rotation point at <= the profile's peak
+        rate, so no pipe point moves faster than that rate times its largest distance from the
+        point. The search stops once the remaining gap is below ``tol_m``, at the latest at
+        the end of movement 2.
 
         Args:
-            clearance_m: inflation of the pipe radius, metres (>= 0).
-            tol_m: gap at which the search stops, metres.
+            clearance_m: distance to keep, metres (>= the sum of the contact margins).
+            offset_m: the pipe's grasp offsets along x_P / y_P, metres.
+            tol_m: remaining gap at which the search stops, metres.
 
         Returns:
-            Seconds in [0, end of movement 1].
+            Seconds in [0, end of movement 2].
         """
         g = self.geometry
-        t_touch = float(self.segment_times[1])
-        r = g.pipe_radius_m + clearance_m
-        v = self.timing.linear_speed_m_s
+        st = self.segment_times
+        t_touch, t_stop = float(st[1]), float(st[2])
+        dx, dy = offset_m
+        v_lin = self.timing.linear_speed_m_s
+        # farthest pipe point from the rotation point: y in front of it along the axis, the
+        # pipe's far end (length - y) behind it, the radius and the offset sideways
+        reach = math.hypot(max(self.y_m, g.pipe_length_m - self.y_m), g.pipe_radius_m)
+        v_rot = self.profiles[1].peak_rate * (reach + math.hypot(dx, dy))
         t = 0.0
-        for _ in range(64):
-            X = self.pose_at(t)
-            th = math.atan2(-X[0, 2], -X[2, 2])
-            pen = section.penetration(
-                (X[0, 3], X[2, 3]),
-                th,
-                r,
-                g.bore_radius_m,
-                g.chamfer_m,
-                g.bore_depth_m,
+        for _ in range(200):
+            gap = clearance.gap_lower_bound(
+                self.pose_at(t),
+                (dx, dy),
+                g.pipe_radius_m,
                 g.pipe_length_m,
+                g.bore_radius_m,
+                g.bore_depth_m,
             )
-            if pen > -tol_m:
+            gap -= clearance_m
+            if gap < tol_m:
                 return t
-            t_next = t - pen / v
-            if t_next >= t_touch:
-                return t_touch
+            t_next = t + gap / v_lin
+            if t_next > t_touch:  # the step reaches into the rotation: bound both
+                t_next = t + gap / max(v_lin, v_rot)
+            if t_next >= t_stop:
+                return t_stop
             t = t_next
         return t
 

@@ -87,7 +87,10 @@ def test_results_are_complete_and_plain(runner):
         assert r.peak_travel_m >= 0 and math.isfinite(r.depth_m)
         d = r.to_dict()
         assert d["x_mm"] == r.params.x_mm and "perturbation_dx_mm" in d
-    assert rs[1].sim_time_s < rs[0].sim_time_s  # the jam stopped early
+    from pih_drake import trajectory as T
+
+    miss = T.plan_insertion(rs[1].params, runner.scenario, runner.timing)
+    assert rs[1].sim_time_s < miss.duration  # the jam stopped before the path's end
 
 
 def test_unreachable_cell_reports_unreachable_without_simulating():

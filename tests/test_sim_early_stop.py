@@ -1,8 +1,10 @@
 """The cheaper episode (default settings) against the full one: early success, skipped approach.
 
 tests/data/early_stop_pairs.csv holds the four failures of benchmarks/bench_fidelity.py's 1260
-pairs whose end face got deepest into the bore in the straight part (<= 0.02 mm), and two
-successes; ``full_episode`` is their outcome with the whole episode simulated.
+pairs whose whole end face got farthest past the entry face (<= 0.055 mm; the early rule calls
+a success at 0.5 mm), two successes, and an episode whose first contact lies off the x_H-z_H
+section (the bore's sides), which a section-only start search skipped past; ``full_episode``
+is their outcome with the whole episode simulated.
 """
 
 import csv
@@ -36,7 +38,30 @@ def test_early_stop_never_calls_a_failing_episode_a_success(runners, row):
     a, b = fast.run(p, seed), full.run(p, seed)
     assert b.reason == row["full_episode"]
     assert a.success == b.success and a.reason == b.reason
-    if a.success and p.theta_deg > 0:
-        # stopped in movement 3 at the early depth, having skipped the free approach
-        assert a.start_time_s > 0 and a.sim_time_s < b.sim_time_s
+    # the skipped approach ended before the whole episode's first contact, without a restart
+    assert 0 < a.start_time_s < b.first_contact_s
+    # (started on the commanded path, not lagging it by the PD's few micrometres: the first
+    # contact may come a step or two apart)
+    assert a.first_contact_s == pytest.approx(b.first_contact_s, abs=0.0041)
+    if a.success:
+        # stopped early, the end face short of the success depth
+        assert a.sim_time_s < b.sim_time_s
         assert a.depth_m < fast.settings.success_depth_m
+
+
+def test_a_start_found_in_contact_is_simulated_again_from_the_start(runners, monkeypatch):
+    # The safety net of the skipped approach: a start search that overshoots into contact
+    # (injected here) is caught at the first step, and the whole approach is simulated.
+    from pih_drake.sim import EpisodeRunner
+    from pih_drake.trajectory import InsertionPath
+
+    fast, _ = runners
+    whole = EpisodeRunner(settings=dataclasses.replace(fast.settings, start_clearance_m=None))
+    p, seed = ActionParams(-0.5882352941176467, 28.636363636363633, 0.0, 10.0), 900000160
+    b = whole.run(p, seed)
+    monkeypatch.setattr(
+        InsertionPath, "first_contact_time", lambda self, *a, **k: b.first_contact_s + 0.05
+    )
+    a = fast.run(p, seed)
+    assert a.start_time_s == 0.0
+    assert a.outcome_key() == b.outcome_key()  # bit-identical to the whole approach simulated
