@@ -3,6 +3,8 @@
     nice python benchmarks/scan_success.py [--straight 200] [--seeds 20]
         [--every 4] [--phi 0 11.25] [--csv docs/scan.csv] [--png docs/scan.png]
 
+``--seeds 0``: the straight insertion only (the scan's files are not written).
+
 1. Straight insertion (x = 0, theta = 0, phi = 0) over ``--straight`` seeds: success rate
    with its Wilson 95 % interval, and the outcome mix.
 2. Every ``--every``-th grid point in x and theta of ParameterGrid.paper() at each ``--phi``,
@@ -111,6 +113,8 @@ def main() -> None:
             f"{time.perf_counter() - t0:.0f} s"
         )
 
+    if a.seeds == 0:  # the straight insertion only; the scan's files are left as they are
+        return
     grid = ParameterGrid.paper()
     xs_all, th_all = grid.axes[0].values, grid.axes[1].values  # x_mm, theta_deg
     xs = [float(v) for v in xs_all[:: a.every]]

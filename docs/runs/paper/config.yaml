@@ -52,6 +52,7 @@ execution:
 naive:
   repeats: 100
   points: null
+  slices: null
   batch_size: 64
 resample:
   candidates: 10
