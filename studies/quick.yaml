@@ -1,5 +1,5 @@
-# A first-contact study that ends with a certified parameter set: 2.5 min on the idle 2-core
-# machine (5.1 min while other jobs loaded it; BENCHMARKS.md, "Studies").
+# A first-contact study that ends with a certified parameter set: 1.3 min on the idle 2-core
+# machine (BENCHMARKS.md, "Studies"; a loaded machine roughly doubles it).
 #   python -m pih_drake.study learn --config quick        (or --config studies/quick.yaml)
 # Why these numbers (measured: BENCHMARKS.md, "Studies"):
 # - grid: the phi = 0 slice of the paper's grid at the paper's spacing, 35 x 23 = 805 points.
@@ -12,7 +12,8 @@
 #   the paper's bandwidth in x and theta (equation 11) and re-selecting from 200 outcomes on
 #   (cv_first; the default 500 would never be reached in 400 iterations): with the paper's
 #   fixed bandwidth the same study ended with a 28/30, uncertified choice, with the CV
-#   bandwidth with x = -0.29 mm, theta = 28.6 deg certified at 82/82 (one seed each);
+#   bandwidth with x = -0.29 mm, theta = 28.6 deg certified at 82/82 (one seed each, the
+#   simulator's first speed settings); today: x = -0.59 mm, theta = 28.6 deg, 82/82;
 # - re-sampling: sequential, certifying 95 % (the leader needs 72 fresh successes in a row),
 #   at most 100 episodes per candidate.
 name: quick
