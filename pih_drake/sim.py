@@ -84,9 +84,10 @@ class SimSettings:
     time_step_s: Annotated[float | None, between(0, 0.01, lo_open=True, null=True)] = None
     motion: str | None = None
     record_fps: Annotated[float, between(1.0, 1000.0)] = 30.0
-    #: Start the simulation in movement 1 where a pipe inflated by this much (>= the largest
-    #: grasp offset plus both hydroelastic margins) could first touch the ideal fitting; the
-    #: free approach before it is skipped. null: simulate the whole path.
+    #: Start the simulation (in movement 1 or 2) where the pipe, at its actual grasp offset,
+    #: could first come this close (>= both hydroelastic margins) to the ideal fitting, by a
+    #: 3D distance bound (pih_drake.clearance); the free approach before it is skipped.
+    #: null: simulate the whole path.
     start_clearance_m: Annotated[float | None, between(0.0, 0.01, null=True)] = 0.0005
     #: The insertion is certain, in any movement, once the whole end face (its shallowest rim
     #: point) is this far past the entry face, inside the bore, while the arm keeps up with
