@@ -498,7 +498,8 @@ def early_check(rows: list[dict]) -> dict:
     starts = [r.get("start_time_s", 0.0) for r in rows]
     out["started_at_0"] = sum(t == 0.0 for t in starts)
     print(
-        f"  {out['started_at_0']} of {len(rows)} episodes simulated from t = 0 (a start in contact)"
+        f"  {out['started_at_0']} of {len(rows)} episodes simulated from t = 0 (a start in "
+        "contact, or no free approach to skip)"
     )
     return out
 

@@ -50,7 +50,8 @@ def pipe_samples(r: float, length: float) -> tuple[np.ndarray, np.ndarray]:
 
     Returns:
         ``(points (N, 3) in P, cell radius (N,))``: every point of the end-face disc and of
-        the side lies within the cell radius of some sample.
+        the side lies within the cell radius of some sample (the far end face, behind the
+        gripper, is left out: it is never near the fitting).
     """
     pts, rad = [], []
 
@@ -73,7 +74,10 @@ def pipe_samples(r: float, length: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(1, math.ceil(2 * math.pi * rr / FINE_M))
         a = np.arange(n) * 2 * math.pi / n
         pts.append(np.stack([rr * np.cos(a), rr * np.sin(a), np.zeros(n)], 1))
-        rad.append(np.full(n, 0.5 * math.hypot(h_r, 2 * math.pi * rr / n)))
+        # the cell spans radii rr +- h_r / 2 (the centre's: up to h_r / 2), its arc is longest
+        # at the outer edge
+        e = 0.5 * math.hypot(h_r, 2 * math.pi * (rr + 0.5 * h_r) / n) if k else 0.5 * h_r
+        rad.append(np.full(n, e))
     side(0.0, min(FRONT_M, length), FINE_M)
     if length > FRONT_M:
         side(FRONT_M, length, COARSE_M)

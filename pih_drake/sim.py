@@ -26,9 +26,9 @@ Outcome (``SimSettings``, numbers in models/default_sim.yaml, reasons in ``REASO
   entry face of the (moving) fitting, once only straight motion along the bore axis is left
   (movement 3, or any time for theta = 0), or at the end of the path; or earlier, in any
   movement, once the whole end face (its shallowest rim point) is ``early_success_depth_m``
-  past the entry face inside the bore while the arm keeps up with its command (no episode of
-  the fidelity set whose end face got past the entry face by even a tenth of that failed
-  afterwards: docs/simulation.md, "Cost and speed").
+  past the entry face inside the bore (past a chamfer by that much) while the arm keeps up
+  with its command (no failing episode of the fidelity set got its whole end face more than
+  0.03 mm past the entry face: docs/simulation.md, "Cost and speed").
 * ``jammed``: the TCP lags its command by more than ``jam_lag_m`` for ``jam_timeout_s``
   (the pipe is stopped by the fitting while the robot pushes on).
 * ``excessive_force``: the contact force on the pipe, averaged over ``force_window_s``,
@@ -483,7 +483,10 @@ class _Monitor:
         self.first_contact = float("nan")
         self.last_step = self.n0 - 1
         self.t_start = float(t_start)
-        self.d_early = st.early_success_depth_m
+        # past the chamfer too: on a chamfer the whole end face can be below the entry plane
+        # without being in the bore
+        d = st.early_success_depth_m
+        self.d_early = d + sc.fitting.chamfer_m if d is not None else None
 
     def __call__(self, context):
         t = context.get_time()
@@ -549,8 +552,10 @@ class _Monitor:
             # Certain: deep enough once only straight motion is left, or (early rule) the whole
             # end face past the entry by the early depth while the arm keeps up with its
             # command (not being stalled by the fitting).
-            certain = (t >= self.t_insert and depth >= st.success_depth_m) or (
-                self.d_early is not None and rim >= self.d_early and self.lag_since is None
+            # (never at the start itself: the check for a start in contact comes first)
+            certain = n > self.n0 and (
+                (t >= self.t_insert and depth >= st.success_depth_m)
+                or (self.d_early is not None and rim >= self.d_early and self.lag_since is None)
             )
             if certain and (st.stop_at_success or t >= self.T_end):
                 self.reason = "inserted"

@@ -21,8 +21,13 @@ def pose(c, theta_rad=0.0) -> np.ndarray:
     return X
 
 
+#: Every point of the pipe's front lies within this of a sample of ``dense_distance``, so its
+#: result d brackets the true distance of the front: d - E_DENSE <= true <= d.
+E_DENSE = 4e-5
+
+
 def dense_distance(X, offset=(0.0, 0.0), h=5e-5, front=0.004) -> float:
-    """Brute force over a dense sampling of the pipe's front (>= the true distance)."""
+    """Brute force over a dense sampling of the pipe's front (see ``E_DENSE``)."""
     n_a = math.ceil(2 * math.pi * r / h)
     a = np.arange(n_a) * 2 * math.pi / n_a
     pts = []
@@ -45,7 +50,7 @@ def test_fitting_distance_of_points_around_the_entry_edge():
 
 def test_samples_cover_the_pipe_surface_within_their_cell_radius():
     p, e = C.pipe_samples(r, L)
-    assert p.shape[0] == e.shape[0] and e.max() < 3e-3 and e[p[:, 2] > -0.015].max() <= 4e-4
+    assert p.shape[0] == e.shape[0] and e.max() < 3e-3 and e[p[:, 2] > -0.015].max() <= 4.5e-4
     rng = np.random.default_rng(0)
     a, s = rng.uniform(0, 2 * math.pi, 2000), rng.uniform(0, L, 2000)
     side = np.stack([r * np.cos(a), r * np.sin(a), -s], 1)
@@ -72,7 +77,7 @@ def test_an_off_centre_tilted_pipe_near_the_bore_sides_is_bounded():
     dense = dense_distance(X)
     b = C.gap_lower_bound(X, (0.0, 0.0), r, L, R, DEPTH)
     assert dense < 2e-4  # the sides nearly touch
-    assert b <= dense and b >= dense - 4e-4
+    assert dense - E_DENSE - 4e-4 <= b <= dense - E_DENSE  # a bound, and a close one
 
 
 @pytest.mark.parametrize(
@@ -85,7 +90,33 @@ def test_no_contact_before_the_first_contact_time(x_mm, theta_deg, offset):
     t_c = path.first_contact_time(clear, offset)
     assert 0.0 < t_c <= path.segment_times[2]
     for t in np.linspace(0.0, t_c, 40):
-        # the dense distance is >= the true one, which stays above the clearance
-        assert dense_distance(path.pose_at(t), offset) >= clear - 1e-9
+        # the true distance (of the front, where contact begins) stays above the clearance
+        assert dense_distance(path.pose_at(t), offset) - E_DENSE >= clear
     # and the search is not far off: soon after, the gap is within the samples' cell radius
     assert dense_distance(path.pose_at(t_c), offset) < clear + 1e-3
+
+
+def test_the_end_face_cover_holds_between_its_rings():
+    # points at radii between two rings, at the angle halfway between two samples: the
+    # farthest from any sample (the cell's outer arc)
+    p, e = C.pipe_samples(r, L)
+    disc = p[:, 2] == 0.0
+    radii = np.unique(np.round(np.hypot(p[disc, 0], p[disc, 1]), 12))
+    for r0, r1 in zip(radii[:-1], radii[1:]):
+        ring = disc & np.isclose(np.hypot(p[:, 0], p[:, 1]), r0)
+        n = int(ring.sum())
+        for rho in np.linspace(r0, r1, 5):
+            for a in (math.pi / n, 3 * math.pi / n):
+                q = np.array([rho * math.cos(a), rho * math.sin(a), 0.0])
+                assert np.min(np.linalg.norm(p - q, axis=1) - e) <= 1e-12
+
+
+@pytest.mark.parametrize("kind", ["trapezoid", "quintic"])
+@pytest.mark.parametrize("distance", [0.5, 0.02])
+def test_a_profiles_peak_rate_bounds_its_velocity(kind, distance):
+    from pih_drake.trajectory import Profile
+
+    prof = Profile(distance, 0.785, 6.28, kind)
+    _, v, _ = prof(np.linspace(0.0, prof.duration, 2001))
+    assert np.max(np.abs(v)) <= prof.peak_rate * (1 + 1e-9)
+    assert np.max(np.abs(v)) >= 0.99 * prof.peak_rate
