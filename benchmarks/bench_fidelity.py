@@ -21,7 +21,7 @@ tests and the documented scans use.
 
 ``reference`` and ``compare`` are resumable: finished episodes are appended to a JSONL file
 under benchmarks/results/ and skipped when the command is run again with the same
-configuration.
+configuration and the same simulator code (pih_drake/*.py and models/, hashed).
 """
 
 from __future__ import annotations
@@ -202,6 +202,16 @@ def build_runner(conf: dict):
 
 def conf_hash(conf: dict) -> str:
     return hashlib.sha256(json.dumps(conf, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def code_hash() -> str:
+    """Hash of the simulator's code and models: a results file is reused only by the same code."""
+    root = HERE.parent
+    h = hashlib.sha256()
+    for f in sorted([*(root / "pih_drake").glob("*.py"), *(root / "models").rglob("*")]):
+        if f.is_file():
+            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 _RUNNERS: dict = {}
@@ -436,7 +446,8 @@ def main(argv: list[str] | None = None) -> int:
         # end get its whole end face as deep past the entry face as an early rule would call a
         # success?
         cand["sim"]["early_success_depth_m"] = None
-    name = "candidate-" + conf_hash(cand)
+    # the results file is keyed by the configuration and the code: a code change starts afresh
+    name = "candidate-" + conf_hash(dict(cand, code=code_hash()))
     print(f"candidate {name}: {json.dumps(cand)}")
     tsample = timing_sample(pairs, a.timing) if a.command == "compare" else []
     confs = {"reference": REFERENCE, "baseline": BASELINE, name: cand}

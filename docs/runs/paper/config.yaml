@@ -71,4 +71,4 @@ report:
   bad_points: 3
 output:
   root: runs
-  run_dir: runs/paper-new
+  run_dir: runs/paper-final
