@@ -126,6 +126,7 @@ def compare(after, grid, n: int, seed: int) -> None:
     ):
         t = {"before": ([], []), "after": ([], [])}
         same = 0
+        done = []  # the after runner's results
         for p, s in jobs:
             out = {}
             for label, r in (("before", before), ("after", after)):
@@ -134,6 +135,7 @@ def compare(after, grid, n: int, seed: int) -> None:
                 t[label][0].append(res.wall_time_s)
                 t[label][1].append(time.process_time() - c0)
                 out[label] = res.success
+            done.append(res)  # the last one is the after runner's
             same += out["before"] == out["after"]
         (wb, cb), (wa, ca) = t["before"], t["after"]
         print(
@@ -141,6 +143,16 @@ def compare(after, grid, n: int, seed: int) -> None:
             f"({np.sum(wb) / np.sum(wa):.2f}x in total); CPU median before {np.median(cb):.3f} s,"
             f" after {np.median(ca):.3f} s ({np.sum(cb) / np.sum(ca):.2f}x); same outcome "
             f"{same}/{len(jobs)}"
+        )
+        dt = after.time_step_s
+        span = np.array([(r.start_time_s, r.sim_time_s) for r in done])
+        steps = np.array([(r.sim_time_s - r.start_time_s) / dt for r in done])
+        contact = np.array([r.contact_time_s / dt for r in done])
+        print(
+            f"  after: simulated from {span[:, 0].min():.3f}-{span[:, 0].max():.3f} s to "
+            f"{span[:, 1].min():.3f}-{span[:, 1].max():.3f} s of the path, "
+            f"{steps.min():.0f}-{steps.max():.0f} plant steps, {contact.min():.0f}-"
+            f"{contact.max():.0f} of them with contact force"
         )
 
 
