@@ -465,7 +465,7 @@ class _Monitor:
         self.n0 = round(t_start / dt)
         ts = np.arange(self.n0, int(math.ceil(T_end / dt)) + 2) * dt
         ts = np.minimum(ts, T_end)
-        self.cmd = np.stack([np.interp(ts, t_cmd, p_cmd[:, j]) for j in range(3)], axis=1)
+        self.cmd = np.stack([np.interp(ts, t_cmd, p_cmd[:, j]) for j in range(3)], axis=1).tolist()
         n = max(1, int(round(st.force_window_s / dt)))
         self.window = [0.0] * n
         self.window_sum = 0.0
@@ -489,6 +489,8 @@ class _Monitor:
         self.d_early = d + sc.fitting.chamfer_m if d is not None else None
 
     def __call__(self, context):
+        # Runs after every plant step: kept lean (locals, plain floats from .tolist(), the
+        # rim only when it can matter); about 6 % of an episode's wall time.
         t = context.get_time()
         # Judge only right after plant steps: the replay's publish events make the simulator
         # stop (and call the monitor) between steps, and those calls must not count.
@@ -497,35 +499,38 @@ class _Monitor:
             return self._ok()
         self.last_step = n
         rig, st, pc = self.rig, self.st, self.rig.plant_context
-        X_HP = self.P.CalcPose(pc, self.H)
-        p = X_HP.translation()
-        depth, lateral = float(-p[2]), math.hypot(p[0], p[1])
+        X_HP = self.P.CalcPose(pc, self.H).GetAsMatrix34().tolist()
+        depth, lateral = -X_HP[2][3], math.hypot(X_HP[0][3], X_HP[1][3])
         self.depth, self.lateral = depth, lateral
         if not (math.isfinite(depth) and math.isfinite(lateral)):
             self.reason, self.message = "sim_error", f"non-finite state at t={t:.3f} s"
             return self._done()
-        self.peak_travel = max(self.peak_travel, self.slide.get_translation(pc))
+        travel = self.slide.get_translation(pc)
+        if travel > self.peak_travel:
+            self.peak_travel = travel
         # contact force on the pipe (only the fitting touches anything)
         cr = rig.contact_port.Eval(pc)
         nh = cr.num_hydroelastic_contacts()
+        npp = cr.num_point_pair_contacts()
         # The contact results of the first step are those of the starting configuration (the
         # sampled results before it are the reset context's): any contact there means the
         # skipped approach was not free, so start again at 0.
-        if n == self.n0 + 1 and self.t_start > 0.0 and nh + cr.num_point_pair_contacts() > 0:
+        if n == self.n0 + 1 and self.t_start > 0.0 and nh + npp > 0:
             self.reason = "restart"
             return self._done()
         f = 0.0
-        pen_now = rig.pipe_E and self.k % st.penetration_every == 0
-        for i in range(nh):
-            info = cr.hydroelastic_contact_info(i)
-            f += math.hypot(*info.F_Ac_W().translational())
-            if pen_now:
-                cs = info.contact_surface()
-                e = cs.tri_e_MN() if cs.is_triangle() else cs.poly_e_MN()
-                pmax = max(e.EvaluateAtVertex(v) for v in range(cs.num_vertices()))
-                self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.pipe_r)
-        for i in range(cr.num_point_pair_contacts()):
-            f += math.hypot(*cr.point_pair_contact_info(i).contact_force())
+        if nh:
+            pen_now = rig.pipe_E and self.k % st.penetration_every == 0
+            for i in range(nh):
+                info = cr.hydroelastic_contact_info(i)
+                f += math.hypot(*info.F_Ac_W().translational().tolist())
+                if pen_now:
+                    cs = info.contact_surface()
+                    e = cs.tri_e_MN() if cs.is_triangle() else cs.poly_e_MN()
+                    pmax = max(e.EvaluateAtVertex(v) for v in range(cs.num_vertices()))
+                    self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.pipe_r)
+        for i in range(npp):
+            f += math.hypot(*cr.point_pair_contact_info(i).contact_force().tolist())
         if f > 0.0:
             if self.contact_steps == 0:
                 self.first_contact = t
@@ -536,16 +541,25 @@ class _Monitor:
         w[slot] = f
         self.k += 1
         f_avg = self.window_sum / len(w) if self.k >= len(w) else 0.0
-        self.peak_force = max(self.peak_force, f_avg)
+        if f_avg > self.peak_force:
+            self.peak_force = f_avg
         if f_avg > st.force_limit_N:
             # A protective stop. Stuck in front of the bore (the pipe's end face not inside
             # it) is a jam; wedged inside the bore, the force itself is the failure.
             self.reason = "excessive_force" if depth > st.jam_lag_m else "jammed"
             return self._done()
-        if lateral < self.bore_r:
+        d_early = self.d_early
+        if lateral < self.bore_r and (
+            depth > self.insert_depth  # False while it is NaN: see below
+            or math.isnan(self.insert_depth)
+            or (d_early is not None and depth >= d_early)
+            or (t >= self.t_insert and depth >= st.success_depth_m)
+        ):
             # The shallowest point of the end-face rim: the centre's depth less r sin(tilt),
-            # tilt the angle between the pipe axis z_P and the bore axis z_H.
-            cz = X_HP.rotation().matrix()[2, 2]
+            # tilt the angle between the pipe axis z_P and the bore axis z_H. The rim is never
+            # deeper than the centre, so with the centre no deeper than the deepest rim so far
+            # and short of both success depths, nothing here can change.
+            cz = X_HP[2][2]
             rim = depth - self.pipe_r * math.sqrt(max(0.0, 1.0 - cz * cz))
             if math.isnan(self.insert_depth) or rim > self.insert_depth:
                 self.insert_depth = rim
@@ -555,15 +569,15 @@ class _Monitor:
             # (never at the start itself: the check for a start in contact comes first)
             certain = n > self.n0 and (
                 (t >= self.t_insert and depth >= st.success_depth_m)
-                or (self.d_early is not None and rim >= self.d_early and self.lag_since is None)
+                or (d_early is not None and rim >= d_early and self.lag_since is None)
             )
             if certain and (st.stop_at_success or t >= self.T_end):
                 self.reason = "inserted"
                 return self._done()
         # jam: the TCP (nominal pipe end, fixed in the TCP) lags its command
         c = self.cmd[min(n - self.n0, len(self.cmd) - 1)]
-        g = self.G.CalcPoseInWorld(pc).translation()
-        lag = math.sqrt((g[0] - c[0]) ** 2 + (g[1] - c[1]) ** 2 + (g[2] - c[2]) ** 2)
+        gx, gy, gz = self.G.CalcPoseInWorld(pc).translation().tolist()
+        lag = math.sqrt((gx - c[0]) ** 2 + (gy - c[1]) ** 2 + (gz - c[2]) ** 2)
         if lag > st.jam_lag_m:
             if self.lag_since is None:
                 self.lag_since = t
