@@ -37,30 +37,45 @@ from pih_drake.params import ActionParams, ParameterGrid
 CHOSEN = (-0.5882352941176472, 28.636363636363637, 0.0)
 
 
-def clipped_force(mesh, field) -> tuple[float, float, float]:
-    """``(exact integral of max(p, 0) dA, sum of area * max(p(centroid), 0), max vertex p)``.
+def _fan(pts, vals) -> tuple[float, float]:
+    """Area and integral of a linear field over a convex polygon (a fan of triangles)."""
+    area = integral = 0.0
+    for k in range(1, len(pts) - 1):
+        a = 0.5 * float(np.linalg.norm(np.cross(pts[k] - pts[0], pts[k + 1] - pts[0])))
+        area += a
+        integral += a * (vals[0] + vals[k] + vals[k + 1]) / 3.0
+    return area, integral
 
-    The field is linear on each polygon (a plane cut through a linear tetrahedron), so the
-    integral over each clipped triangle of a fan is its area times its mean vertex value.
-    """
-    nv = mesh.num_vertices()
-    X = np.array([mesh.vertex(v) for v in range(nv)])
-    p = np.array([field.EvaluateAtVertex(v) for v in range(nv)])
-    data = mesh.face_data()
-    exact = one_point = 0.0
-    i = f = 0
-    while i < len(data):
-        n = data[i]
-        idx = data[i + 1 : i + 1 + n]
+
+def _polygons(face_data):
+    """Vertex index lists of Drake's polygon encoding ``[n, v_1 .. v_n, n, ...]``."""
+    i = 0
+    while i < len(face_data):
+        n = face_data[i]
+        yield list(face_data[i + 1 : i + 1 + n])
         i += 1 + n
-        c = mesh.element_centroid(f)
-        p0 = field.EvaluateCartesian(f, c)
-        one_point += mesh.area(f) * max(p0, 0.0)
-        f += 1
-        # clip the polygon at p = 0 (Sutherland-Hodgman against one linear half-space)
+
+
+def polygon_forces(X: np.ndarray, p: np.ndarray, face_data) -> tuple[float, float]:
+    """Exact and one-point elastic force of a polygon mesh with a linear pressure per polygon.
+
+    Args:
+        X: (V, 3) vertex positions, m.
+        p: (V,) pressure at the vertices, Pa (linear on each polygon).
+        face_data: Drake's polygon encoding ``[n, v_1 .. v_n, n, ...]``.
+
+    Returns:
+        ``(integral of max(p, 0) dA, sum of area * max(p(centroid), 0))`` in N. The integral
+        of a linear field over a triangle is its area times its mean vertex value, so both
+        follow from fans of triangles: over the polygon clipped at p = 0 for the first, over
+        the whole polygon for the second (area * p(centroid) is the field's integral).
+    """
+    exact = one_point = 0.0
+    for idx in _polygons(face_data):
+        one_point += max(_fan([X[v] for v in idx], [p[v] for v in idx])[1], 0.0)
+        # clip at p = 0 (Sutherland-Hodgman against one linear half-space)
         pts, vals = [], []
-        for k in range(n):
-            a, b = idx[k], idx[(k + 1) % n]
+        for a, b in zip(idx, idx[1:] + idx[:1]):
             if p[a] >= 0.0:
                 pts.append(X[a])
                 vals.append(p[a])
@@ -68,10 +83,26 @@ def clipped_force(mesh, field) -> tuple[float, float, float]:
                 s = p[a] / (p[a] - p[b])
                 pts.append(X[a] + s * (X[b] - X[a]))
                 vals.append(0.0)
-        for k in range(1, len(pts) - 1):
-            area = 0.5 * np.linalg.norm(np.cross(pts[k] - pts[0], pts[k + 1] - pts[0]))
-            exact += area * (vals[0] + vals[k] + vals[k + 1]) / 3.0
-    return exact, one_point, float(p.max()) if nv else 0.0
+        exact += _fan(pts, vals)[1]
+    return exact, one_point
+
+
+def surface_forces(mesh, field) -> tuple[float, float, float, float]:
+    """``polygon_forces`` of a Drake contact surface, its largest vertex pressure (Pa), and
+    the largest difference (Pa) between Drake's centroid pressure and the vertices' one."""
+    nv = mesh.num_vertices()
+    X = np.array([mesh.vertex(v) for v in range(nv)])
+    p = np.array([field.EvaluateAtVertex(v) for v in range(nv)])
+    data = mesh.face_data()
+    exact, one_point = polygon_forces(X, p, data)
+    # the premise, a linear field on each polygon, against Drake's own evaluation
+    diff = 0.0
+    for f, idx in enumerate(_polygons(data)):
+        area, integral = _fan([X[v] for v in idx], [p[v] for v in idx])
+        if area > 0.0:
+            drake = field.EvaluateCartesian(f, mesh.element_centroid(f))
+            diff = max(diff, abs(integral / area - drake))
+    return exact, one_point, float(p.max()) if nv else 0.0, diff
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(grid.params(int(i)), int(s)) for i, s in zip(idx, seeds)]
     jobs += [(ActionParams(*CHOSEN), 900_000_000 + k) for k in range(args.chosen)]
 
-    steps: list[tuple] = []  # (episode, drake force N, exact N, one-point N, p_max Pa)
+    steps: list[tuple] = []  # (episode, drake N, exact N, one-point N, p_max Pa, check Pa)
     base = S._Monitor.__call__
     episode = [0]
 
@@ -107,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
                 if cs.is_triangle():
                     raise SystemExit("expected polygon contact surfaces")
                 f = math.hypot(*info.F_Ac_W().translational().tolist())
-                steps.append((episode[0], f, *clipped_force(cs.poly_mesh_W(), cs.poly_e_MN())))
+                steps.append((episode[0], f, *surface_forces(cs.poly_mesh_W(), cs.poly_e_MN())))
         return status
 
     S._Monitor.__call__ = watched
@@ -119,8 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         S._Monitor.__call__ = base
 
-    a = np.array(steps) if steps else np.zeros((0, 5))
-    ep, f_drake, exact, one, pmax = a.T
+    a = np.array(steps) if steps else np.zeros((0, 6))
+    ep, f_drake, exact, one, pmax, diff = a.T
     free = (f_drake == 0.0) & (pmax > 0.0)
     print(
         f"{len(jobs)} episodes ({args.random} random grid points, {args.chosen} of the chosen "
@@ -134,6 +165,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{pen.max() * 1e3:.3f} mm; exact elastic force: median {np.median(exact[free]):.1f} N,"
             f" max {exact[free].max():.1f} N"
         )
+    print(
+        f"premise check: centroid pressure from the vertex values against Drake's, largest "
+        f"difference {diff.max() if len(diff) else 0.0:.3g} Pa (E = {E:.3g} Pa)"
+    )
     on = (f_drake > 0) & (exact > 1.0)
     if on.any():
         q = one[on] / exact[on]
