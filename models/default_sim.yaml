@@ -16,5 +16,7 @@ start_clearance_m: 0.0005 # skip the free approach: start where this pipe (its a
                           #   inflated by 0.5 mm (> both 0.1 mm contact margins) could first touch
 early_success_depth_m: 0.0005 # certain once the whole end face is 0.5 mm past the entry face,
                               #   inside the bore, while the arm keeps up (in any movement; no
-                              #   failure of the 1260 fidelity pairs got past it by 0.06 mm)
+                              #   failure of the 1260 fidelity pairs got its whole end face
+                              #   more than 0.028 mm past it, and no force-free overlap of the
+                              #   contact model measured over 0.066 mm)
 penetration_every: 10     # the penetration diagnostic (a Python loop) every 10th step
