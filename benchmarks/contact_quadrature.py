@@ -3,25 +3,32 @@
     nice python -m benchmarks.contact_quadrature [--random 50] [--chosen 10]
 
 Drake's discrete hydroelastic contact (``DiscreteUpdateManager``) makes one contact constraint
-per contact-surface polygon, with the elastic force ``area * p(centroid)`` and nothing where
-that is <= 0. The pressure field is linear on each polygon, so its exact elastic force is
+per contact-surface polygon from the pressure at its centroid: gap ``phi0 = -p(centroid) / g``
+and stiffness ``k = area * g`` (g the pressure gradient along the normal). At rest a polygon
+pushes with ``area * p(centroid)`` and only if that is > 0; within a step it pushes only if it
+closes its gap ``-phi0`` (the lagged law: ``(area * p0 - dt * k * vn)+ (1 - d * vn)+``). The
+pressure field is linear on each polygon, so the exact static elastic force is
 ``integral of max(p, 0) dA``, which this script computes by clipping every polygon at p = 0.
 With the 0.1 mm margins the field is negative in the margin band (-E * margin / r at the
 inflated surface of the pipe), and the pipe's tetrahedra are large (they reach from its
 surface to its axis): a polygon that is mostly in the band has a negative centroid pressure
-even where part of it overlaps the fitting.
+even where part of it overlaps the fitting. (The script leaves out Drake's filters of
+degenerate faces, area or normal gradient below 1e-14: negligible here.)
 
 For every plant step of the episodes (the 50 random grid points of ``bench_episode``, rng seed
 0, and the paper study's chosen set, seeds 900 000 000 on) it prints:
 
-* steps with a contact surface, and those where Drake applied no force at all although the
-  parts overlap somewhere (a positive pressure at a vertex): their largest overlap
-  (``p_max / E * r``, as ``max_penetration_m``) and their exact elastic force;
-* in the steps with a force, the one-point elastic force against the exact one;
+* steps with a contact surface, and those where Drake's solved contact force is zero although
+  the parts overlap somewhere (a positive pressure at a vertex): their largest overlap
+  (``p_max / E * r``, as ``max_penetration_m``) and their exact static elastic force;
+* in the steps with a force and an exact force above 1 N, the static one-point elastic force
+  against the exact one;
 * which episodes had such force-free overlaps, by outcome.
 
+Forces here are sums over polygons of normal-force magnitudes (the exact and the one-point
+ones), against the magnitude of Drake's net contact force on the pipe (friction included).
 A diagnostic of the contact model, not of this project's code: docs/simulation.md,
-"Contact model and calibration".
+"What the solver sees of the overlap".
 """
 
 from __future__ import annotations
@@ -123,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(grid.params(int(i)), int(s)) for i, s in zip(idx, seeds)]
     jobs += [(ActionParams(*CHOSEN), 900_000_000 + k) for k in range(args.chosen)]
 
-    steps: list[tuple] = []  # (episode, drake N, exact N, one-point N, p_max Pa, check Pa)
+    # one row per plant step with contact surfaces (summed over them; today there is one, the
+    # pipe against the fitting): (episode, drake N, exact N, one-point N, p_max Pa, check Pa)
+    steps: list[tuple] = []
     base = S._Monitor.__call__
     episode = [0]
 
@@ -132,13 +141,17 @@ def main(argv: list[str] | None = None) -> int:
         status = base(self, context)
         if self.k > k:  # a plant step was judged
             cr = self.rig.contact_port.Eval(self.rig.plant_context)
+            row = np.zeros(5)
             for i in range(cr.num_hydroelastic_contacts()):
                 info = cr.hydroelastic_contact_info(i)
                 cs = info.contact_surface()
                 if cs.is_triangle():
                     raise SystemExit("expected polygon contact surfaces")
-                f = math.hypot(*info.F_Ac_W().translational().tolist())
-                steps.append((episode[0], f, *surface_forces(cs.poly_mesh_W(), cs.poly_e_MN())))
+                exact, one, pmax, diff = surface_forces(cs.poly_mesh_W(), cs.poly_e_MN())
+                row += [math.hypot(*info.F_Ac_W().translational().tolist()), exact, one, 0, 0]
+                row[3:] = max(row[3], pmax), max(row[4], diff)
+            if cr.num_hydroelastic_contacts():
+                steps.append((episode[0], *row))
         return status
 
     S._Monitor.__call__ = watched
@@ -162,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         pen = pmax[free] / E * r_pipe
         print(
             f"  their overlap p_max / E * r: median {np.median(pen) * 1e3:.3f} mm, max "
-            f"{pen.max() * 1e3:.3f} mm; exact elastic force: median {np.median(exact[free]):.1f} N,"
+            f"{pen.max() * 1e3:.3f} mm; exact static elastic force: median {np.median(exact[free]):.1f} N,"
             f" max {exact[free].max():.1f} N"
         )
     print(
@@ -173,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     if on.any():
         q = one[on] / exact[on]
         print(
-            f"steps with a force (exact > 1 N): one-point / exact elastic force median "
+            f"steps with a force (exact > 1 N): static one-point / exact elastic force median "
             f"{np.median(q):.2f}, 10-90 % {np.percentile(q, 10):.2f}-{np.percentile(q, 90):.2f}"
         )
     hit = {int(e) for e in ep[free]}

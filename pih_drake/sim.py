@@ -490,7 +490,7 @@ class _Monitor:
 
     def __call__(self, context):
         # Runs after every plant step: kept lean (locals, plain floats from .tolist(), the
-        # rim only when it can matter); about 6 % of an episode's wall time.
+        # rim only when it can matter); about 65 us a step (docs/simulation.md).
         t = context.get_time()
         # Judge only right after plant steps: the replay's publish events make the simulator
         # stop (and call the monitor) between steps, and those calls must not count.
