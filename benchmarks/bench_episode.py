@@ -135,7 +135,8 @@ def compare(after, grid, n: int, seed: int) -> None:
                 t[label][0].append(res.wall_time_s)
                 t[label][1].append(time.process_time() - c0)
                 out[label] = res.success
-            done.append(res)  # the last one is the after runner's
+                if label == "after":
+                    done.append(res)
             same += out["before"] == out["after"]
         (wb, cb), (wa, ca) = t["before"], t["after"]
         print(

@@ -390,7 +390,7 @@ class EpisodeRunner:
             peak_force_N=mon.peak_force,
             peak_travel_m=mon.peak_travel,
             max_penetration_m=mon.max_pen,
-            insert_depth_m=mon.insert_depth,
+            insert_depth_m=mon.insert_depth if mon.insert_depth > -math.inf else float("nan"),
             start_time_s=t_start,
             sim_time_s=float(rig.context.get_time()),
             contact_time_s=mon.contact_steps * self.time_step_s,
@@ -474,7 +474,7 @@ class _Monitor:
         self.message = ""
         self.depth = float("nan")
         self.lateral = float("nan")
-        self.insert_depth = float("nan")
+        self.insert_depth = -math.inf  # none yet (NaN in the result)
         self.peak_force = 0.0
         self.peak_travel = 0.0
         self.max_pen = 0.0
@@ -550,8 +550,7 @@ class _Monitor:
             return self._done()
         d_early = self.d_early
         if lateral < self.bore_r and (
-            depth > self.insert_depth  # False while it is NaN: see below
-            or math.isnan(self.insert_depth)
+            depth > self.insert_depth
             or (d_early is not None and depth >= d_early)
             or (t >= self.t_insert and depth >= st.success_depth_m)
         ):
@@ -561,7 +560,7 @@ class _Monitor:
             # and short of both success depths, nothing here can change.
             cz = X_HP[2][2]
             rim = depth - self.pipe_r * math.sqrt(max(0.0, 1.0 - cz * cz))
-            if math.isnan(self.insert_depth) or rim > self.insert_depth:
+            if rim > self.insert_depth:
                 self.insert_depth = rim
             # Certain: deep enough once only straight motion is left, or (early rule) the whole
             # end face past the entry by the early depth while the arm keeps up with its
