@@ -44,7 +44,7 @@ def main() -> None:
 
     rss0 = rss_mb()
     t0 = time.perf_counter()
-    from pih_drake.sim import EpisodeRunner
+    from pih_drake.sim.runner import EpisodeRunner
 
     runner = EpisodeRunner()
     build = time.perf_counter() - t0

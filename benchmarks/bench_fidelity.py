@@ -185,8 +185,8 @@ def _replace_path(obj, path: str, value):
 
 def build_runner(conf: dict):
     """An EpisodeRunner for ``{"sim": {...}, "scenario": {dotted: value}}`` overrides."""
-    from pih_drake.scenario import load_scenario
-    from pih_drake.sim import EpisodeRunner, load_sim_settings
+    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
 
     st = load_sim_settings()
     fields = {f.name for f in dataclasses.fields(st)}

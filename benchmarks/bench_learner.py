@@ -5,7 +5,7 @@ Run from the repository root:
     python benchmarks/bench_learner.py            # everything
     python benchmarks/bench_learner.py --quick    # smaller comparison
 
-Pure numpy + the analytic surrogate (pih_drake.surrogate); no Drake. Figures go into the
+Pure numpy + the analytic surrogate (pih_drake.sim.surrogate); no Drake. Figures go into the
 "Learner" section of BENCHMARKS.md.
 """
 
@@ -32,7 +32,7 @@ from pih_drake.learning.bandwidth import (  # noqa: E402
     select_bandwidth_repeated,
 )
 from pih_drake.params import GridAxis, ParameterGrid  # noqa: E402
-from pih_drake.surrogate import SurrogateSimulator, full_points  # noqa: E402
+from pih_drake.sim.surrogate import SurrogateSimulator, full_points  # noqa: E402
 
 SUR = SurrogateSimulator()
 

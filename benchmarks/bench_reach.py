@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 
-from pih_drake.kinematics import ARM_NAMES, fk, ik, ik_branch, load_arm
+from pih_drake.cell.kinematics import ARM_NAMES, fk, ik, ik_branch, load_arm
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ParameterGrid
-from pih_drake.scenario import load_scenario
-from pih_drake.trajectory import MotionTiming, joint_path, plan_insertion
+from pih_drake.trajectory.movements import MotionTiming, joint_path, plan_insertion
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ActionParams
-from pih_drake.scenario import load_scenario
-from pih_drake.sim import EpisodeRunner, load_sim_settings
+from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
 
 
 def main() -> None:

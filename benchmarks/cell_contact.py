@@ -22,7 +22,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from pih_drake.cell import add_cell, frame_pose, prepare_context, set_arm_positions, solve_pipe_pose
+from pih_drake.cell.diagram import (
+    add_cell,
+    frame_pose,
+    prepare_context,
+    set_arm_positions,
+    solve_pipe_pose,
+)
 
 
 def main() -> None:

@@ -18,8 +18,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
-from pih_drake.cell import add_cell, nominal_configuration, prepare_context, set_arm_positions
-from pih_drake.scenario import Scenario
+from pih_drake.cell.diagram import (
+    add_cell,
+    nominal_configuration,
+    prepare_context,
+    set_arm_positions,
+)
+from pih_drake.cell.scenario import Scenario
 
 
 class ArmTracking:

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from benchmarks.compare_learners import BUDGETS, sims_to_target
-from benchmarks.landscapes import LANDSCAPES
+from benchmarks.lib.landscapes import LANDSCAPES
 from pih_drake.learning import PAPER_BANDWIDTH, EliminationLearner, KDERepresentation
 from pih_drake.learning.batch import BatchAwareLearner
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation

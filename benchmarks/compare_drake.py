@@ -84,10 +84,10 @@ def eval_seed(point: int, j: int) -> int:
 def simulator_id(scenario: str | None) -> dict:
     """What the episodes depend on besides (parameters, seed) and the simulator code: the
     scenario file and the model files (content hashes). Delete the cache after changing
-    ``pih_drake.sim`` or ``pih_drake.trajectory``."""
+    ``pih_drake.sim.runner`` or ``pih_drake.trajectory.movements``."""
     import hashlib
 
-    from pih_drake.scenario import DEFAULT_SCENARIO, MODELS_DIR
+    from pih_drake.cell.scenario import DEFAULT_SCENARIO, MODELS_DIR
 
     path = Path(scenario) if scenario else Path(DEFAULT_SCENARIO)
     models = hashlib.sha256()

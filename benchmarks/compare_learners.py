@@ -38,8 +38,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.landscapes import LANDSCAPES
-from benchmarks.peers import (
+from benchmarks.lib.landscapes import LANDSCAPES
+from benchmarks.lib.peers import (
     ElimPeer,
     GPCPeer,
     NaivePeer,

@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chosen", type=int, default=10, help="seeds of the chosen set")
     args = ap.parse_args(argv)
 
-    import pih_drake.sim as S
+    import pih_drake.sim.runner as S
 
     runner = S.EpisodeRunner()
     E = runner.scenario.contact.pipe.hydroelastic_modulus_Pa

@@ -1,9 +1,9 @@
-"""The cell's contact model against the classical quasi-static theory (pih_drake.quasistatic).
+"""The cell's contact model against the classical quasi-static theory (benchmarks.lib.quasistatic_model).
 
     PYTHONPATH=. nice -n 10 python -m benchmarks.quasistatic [--quick] [--report]
 
 A Drake rig with the cell's contact settings: the pipe and the fitting are the cell's own
-models (pih_drake.cell_models, from models/default_scenario.yaml: radii, 64-gon bore,
+models (pih_drake.cell.models, from models/default_scenario.yaml: radii, 64-gon bore,
 hydroelastic modulus, resolution hint, margin, Hunt-Crossley dissipation, plant time step and
 discrete approximation), with the friction set per case and the bore made deeper (40 mm
 instead of 20 mm) so that small tilts reach two-point contact. The fitting is welded (rigid,
@@ -43,8 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake import quasistatic as qs
-from pih_drake.scenario import PartContact, Scenario, load_scenario
+from benchmarks.lib import quasistatic_model as qs
+from pih_drake.cell.scenario import PartContact, Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 CACHE = ROOT / "benchmarks" / "results" / "quasistatic"
@@ -109,7 +109,7 @@ class Rig:
     def __init__(self, mu: float, speed_m_s: float, margin_m: float | None = None) -> None:
         import pydrake.all as d
 
-        from pih_drake.cell_models import part_model_texts
+        from pih_drake.cell.models import part_model_texts
 
         self.d = d
         self.mu, self.speed = mu, speed_m_s

@@ -94,7 +94,7 @@ def main() -> None:
     ap.add_argument("--png", default="docs/scan.png")
     a = ap.parse_args()
 
-    from pih_drake.sim import EpisodeRunner
+    from pih_drake.sim.runner import EpisodeRunner
 
     runner = EpisodeRunner()
     t0 = time.perf_counter()

@@ -33,7 +33,7 @@ def trace(x_mm: float, theta_deg: float, phi_deg: float, seed: int, dt: float) -
 
     Rows: (t_s, contact_force_N, window_mean_force_N, depth_m, lateral_m, fitting_lift_m).
     """
-    import pih_drake.sim as S
+    import pih_drake.sim.runner as S
 
     rows: list[tuple] = []
     base = S._Monitor.__call__

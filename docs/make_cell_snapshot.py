@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.cell import (
+from pih_drake.cell.diagram import (
     Cell,
     build_cell,
     make_meshcat,

@@ -54,8 +54,8 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", type=Path, help="also keep the replay page here")
     args = ap.parse_args(argv)
 
-    from pih_drake import replay_page
-    from pih_drake.sim import EpisodeRunner
+    from pih_drake.sim import replay_page
+    from pih_drake.sim.runner import EpisodeRunner
 
     with tempfile.TemporaryDirectory() as tmp:
         html = args.keep or Path(tmp) / "replay.html"

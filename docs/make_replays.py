@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake import replay_page
+from pih_drake.sim import replay_page
 from pih_drake.study import replay, report_html
 from pih_drake.study.rundir import RunDir, atomic_write_text
 

@@ -13,9 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pih_drake.cell.scenario import load_scenario  # noqa: E402
 from pih_drake.params import ActionParams  # noqa: E402
-from pih_drake.scenario import load_scenario  # noqa: E402
-from pih_drake.trajectory import MotionTiming, leading_rim_point, plan_insertion  # noqa: E402
+from pih_drake.trajectory.movements import MotionTiming, leading_rim_point, plan_insertion  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "trajectory.png"
 SETS = [

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.export import build_export, to_urscript
-from pih_drake.kinematics import fk_frames, load_arm
+from pih_drake.cell.kinematics import fk_frames, load_arm
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ActionParams, ParameterGrid
-from pih_drake.scenario import load_scenario
-from pih_drake.trajectory import joint_path, plan_insertion
+from pih_drake.robot.export import build_export, to_urscript
+from pih_drake.trajectory.movements import joint_path, plan_insertion
 
 DOC = Path(__file__).resolve().parent / "trajectory.md"
 BEGIN, END = "<!-- joint-numbers:begin -->", "<!-- joint-numbers:end -->"

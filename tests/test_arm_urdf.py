@@ -7,9 +7,9 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from pih_drake.arm_urdf import BASE_MASS_KG, GENERATED_ARMS, arm_urdf
-from pih_drake.kinematics import fk, load_arm
-from pih_drake.scenario import MODELS_DIR, load_scenario
+from pih_drake.cell.arm_urdf import BASE_MASS_KG, GENERATED_ARMS, arm_urdf
+from pih_drake.cell.kinematics import fk, load_arm
+from pih_drake.cell.scenario import MODELS_DIR, load_scenario
 
 
 @pytest.mark.parametrize("arm", GENERATED_ARMS)
@@ -51,13 +51,13 @@ def test_urdf_reproduces_the_dh_kinematics_masses_and_limits_in_drake(arm):
 
 def fk_partial(q, kin, k):
     """Pose of DH frame k in the base."""
-    from pih_drake.kinematics import fk_frames
+    from pih_drake.cell.kinematics import fk_frames
 
     return fk_frames(q, kin)[k]
 
 
 def test_the_cell_simulates_the_scenarios_arm():
-    from pih_drake.cell import build_cell, frame_pose, set_arm_positions
+    from pih_drake.cell.diagram import build_cell, frame_pose, set_arm_positions
 
     sc = dataclasses.replace(load_scenario(), arm="ur5e")
     cell = build_cell(sc)

@@ -3,10 +3,15 @@
 import numpy as np
 import pytest
 
-from pih_drake.calibrate import cell_scenario, parse_ur_pose, scenario_yaml, unreachable_points
-from pih_drake.kinematics import pose_from_vector, pose_vector
+from pih_drake.cell.kinematics import pose_from_vector, pose_vector
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import GridAxis, ParameterGrid
-from pih_drake.scenario import load_scenario
+from pih_drake.robot.calibrate import (
+    cell_scenario,
+    parse_ur_pose,
+    scenario_yaml,
+    unreachable_points,
+)
 from pih_drake.study.__main__ import main
 
 SMALL = ParameterGrid(
@@ -84,8 +89,8 @@ def test_calibrate_cli_lists_unreachable_points_and_refuses_a_malformed_pose(tmp
 
 
 def test_a_tcp_taught_with_the_aligned_pipe_gives_the_same_hole(tmp_path):
-    from pih_drake.calibrate import hole_from_tcp
-    from pih_drake.trajectory import R_HP0, inv_pose
+    from pih_drake.robot.calibrate import hole_from_tcp
+    from pih_drake.trajectory.movements import R_HP0, inv_pose
 
     sc = load_scenario()
     X_HP = np.eye(4)
@@ -108,8 +113,8 @@ def test_a_tcp_taught_with_the_aligned_pipe_gives_the_same_hole(tmp_path):
 
 
 def test_rpy_of_a_matrix_is_exact_also_near_the_pitch_lock():
-    from pih_drake.calibrate import rpy_deg
-    from pih_drake.scenario import rpy_matrix
+    from pih_drake.cell.scenario import rpy_matrix
+    from pih_drake.robot.calibrate import rpy_deg
 
     rng = np.random.default_rng(4)
     for _ in range(300):

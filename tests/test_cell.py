@@ -17,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
 from benchmarks.cell_tracking import ArmTracking
-from pih_drake.cell import (
+from pih_drake.cell.diagram import (
     add_cell,
     build_cell,
     frame_pose,
@@ -27,9 +27,9 @@ from pih_drake.cell import (
     set_grasp_offset,
     solve_pipe_pose,
 )
-from pih_drake.cell_models import part_model_texts
+from pih_drake.cell.models import part_model_texts
+from pih_drake.cell.scenario import MODELS_DIR, load_scenario
 from pih_drake.config import ConfigError
-from pih_drake.scenario import MODELS_DIR, load_scenario
 
 pytestmark = pytest.mark.drake
 

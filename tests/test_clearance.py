@@ -1,13 +1,13 @@
-"""pih_drake.clearance: a 3D lower bound of the pipe-fitting distance, and the start search."""
+"""pih_drake.trajectory.clearance: a 3D lower bound of the pipe-fitting distance, and the start search."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pih_drake import clearance as C
 from pih_drake.params import ActionParams
-from pih_drake.trajectory import plan_insertion
+from pih_drake.trajectory import clearance as C
+from pih_drake.trajectory.movements import plan_insertion
 
 R, r, DEPTH, L = 0.0064, 0.006, 0.02, 0.12
 
@@ -114,7 +114,7 @@ def test_the_end_face_cover_holds_between_its_rings():
 @pytest.mark.parametrize("kind", ["trapezoid", "quintic"])
 @pytest.mark.parametrize("distance", [0.5, 0.02])
 def test_a_profiles_peak_rate_bounds_its_velocity(kind, distance):
-    from pih_drake.trajectory import Profile
+    from pih_drake.trajectory.movements import Profile
 
     prof = Profile(distance, 0.785, 6.28, kind)
     _, v, _ = prof(np.linspace(0.0, prof.duration, 2001))

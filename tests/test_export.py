@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pih_drake.export import (
+from pih_drake.cell.kinematics import fk, pose_error
+from pih_drake.cell.scenario import load_scenario
+from pih_drake.params import ActionParams
+from pih_drake.robot.export import (
     build_export,
     main,
     parse_urscript,
@@ -18,10 +21,7 @@ from pih_drake.export import (
     to_json_data,
     to_urscript,
 )
-from pih_drake.kinematics import fk, pose_error
-from pih_drake.params import ActionParams
-from pih_drake.scenario import load_scenario
-from pih_drake.trajectory import PlanningError, plan_insertion
+from pih_drake.trajectory.movements import PlanningError, plan_insertion
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +96,7 @@ def test_500_hz_export_for_e_series_and_the_controller_rate_enforced():
 
 def test_cli_writes_a_json_file(tmp_path):
     out = tmp_path / "ins.json"
-    cmd = [sys.executable, "-m", "pih_drake.export", "--params", "1.2", "12", "0"]
+    cmd = [sys.executable, "-m", "pih_drake.robot.export", "--params", "1.2", "12", "0"]
     r = subprocess.run(
         cmd + ["--format", "json", "--out", str(out)],
         capture_output=True,
@@ -235,7 +235,7 @@ def test_e_series_force_window_spans_five_cycles_and_the_json_says_ur5e():
     assert data["cell"]["arm"] == "ur5e" and data["rate_hz"] == 500.0
     assert data["safety"]["force_window_samples"] == 5
     # The joints are the UR5e's: its own FK reproduces the TCP path, the UR5's does not.
-    from pih_drake.kinematics import load_arm
+    from pih_drake.cell.kinematics import load_arm
 
     q = np.array(data["joint_positions"])
     X_BT = np.array(data["tcp_poses"])
@@ -245,7 +245,7 @@ def test_e_series_force_window_spans_five_cycles_and_the_json_says_ur5e():
 
 
 def test_start_check_names_a_joint_off_by_more_than_the_tolerance_or_a_turn():
-    from pih_drake.export import start_check
+    from pih_drake.robot.export import start_check
 
     q0 = np.radians([161.0, -92.0, 116.0, -11.0, 72.0, -3.0])
     tol = np.radians(5.0)

@@ -1,5 +1,6 @@
-"""The package's import graph: every module imports on its own, and no two modules import
-each other (directly or around a loop), at the top level or inside functions."""
+"""The package's import graph: every module imports on its own, no two modules import each
+other (directly or around a loop), and no layer imports a layer above it, at the top level or
+inside functions."""
 
 from __future__ import annotations
 
@@ -11,7 +12,11 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "pih_drake"
-DRAKE_MODULES = {"pih_drake.cell", "pih_drake.sim"}
+
+# The layers, lowest first: a module may import its own layer and the layers below it.
+# The foundation (config, resources, params) is layer 0.
+LAYERS = ["cell", "trajectory", "sim", "robot", "learning", "study"]
+FOUNDATION = {"config", "resources", "params"}
 
 
 def _module_name(path: Path) -> str:
@@ -20,6 +25,26 @@ def _module_name(path: Path) -> str:
 
 
 MODULES = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _imports_pydrake(path: Path) -> bool:
+    tree = ast.parse(path.read_text())
+    return any(
+        (isinstance(n, ast.Import) and any(a.name.split(".")[0] == "pydrake" for a in n.names))
+        or (isinstance(n, ast.ImportFrom) and (n.module or "").split(".")[0] == "pydrake")
+        for n in tree.body
+    )
+
+
+DRAKE_MODULES = {name for name, path in MODULES.items() if _imports_pydrake(path)}
+
+
+def _layer(name: str) -> int:
+    """0 for the foundation and the package itself, 1 + the index in LAYERS otherwise."""
+    parts = name.split(".")
+    if len(parts) == 1 or parts[1] in FOUNDATION:
+        return 0
+    return 1 + LAYERS.index(parts[1])
 
 
 def _imports(name: str) -> set[str]:
@@ -69,6 +94,29 @@ def test_the_import_graph_of_the_package_has_no_cycle():
         # a package's __init__ importing its own submodules is how a package is assembled
         graph[name] = {d for d in deps if not d.startswith(name + ".")}
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph))}"
+
+
+def test_the_package_holds_the_layers_and_nothing_else():
+    tops = {p.stem if p.is_file() else p.name for p in PACKAGE.iterdir()}
+    tops -= {"__init__", "__pycache__", "models", "studies"}
+    assert tops == set(LAYERS) | FOUNDATION
+
+
+def test_no_layer_imports_a_layer_above_it():
+    upward = [
+        f"{name} (layer {_layer(name)}) imports {dep} (layer {_layer(dep)})"
+        for name in MODULES
+        for dep in _imports(name)
+        if _layer(dep) > _layer(name)
+    ]
+    assert upward == []
+
+
+def test_the_layer_check_sees_an_upward_import():
+    assert _layer("pih_drake.cell.scenario") < _layer("pih_drake.study.runner")
+    assert _layer("pih_drake.params") == 0 == _layer("pih_drake")
+    assert "pih_drake.cell.diagram" in DRAKE_MODULES
+    assert "pih_drake.cell.scenario" not in DRAKE_MODULES
 
 
 def test_the_cycle_check_finds_a_cycle():

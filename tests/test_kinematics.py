@@ -2,8 +2,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pih_drake.config import ConfigError
-from pih_drake.kinematics import (
+from pih_drake.cell.kinematics import (
     ARM_NAMES,
     ARMS_DIR,
     BRANCH_NAMES,
@@ -18,6 +17,7 @@ from pih_drake.kinematics import (
     pose_from_vector,
     pose_vector,
 )
+from pih_drake.config import ConfigError
 
 
 def _wrap(a):
@@ -224,7 +224,7 @@ def test_ur_pose_vectors_round_trip_and_agree_with_scipy():
 def test_the_scenarios_arm_choices_are_the_arm_model_files():
     import typing
 
-    from pih_drake.scenario import Scenario
+    from pih_drake.cell.scenario import Scenario
 
     arms = typing.get_args(typing.get_type_hints(Scenario)["arm"])
     assert arms == ARM_NAMES

@@ -5,7 +5,7 @@ import pytest
 
 from pih_drake.learning import EliminationLearner, KDERepresentation, resample, separated_best
 from pih_drake.params import ActionParams, ParameterError, ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator
+from pih_drake.sim.surrogate import SurrogateSimulator
 
 
 def test_best_skips_border_and_points_within_two_steps_in_x_and_theta():

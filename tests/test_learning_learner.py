@@ -15,7 +15,7 @@ from pih_drake.learning.binomial import wilson_interval
 from pih_drake.learning.history import figure4_metrics, rolling_success
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 from pih_drake.params import GridAxis, ParameterError, ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator, full_points
+from pih_drake.sim.surrogate import SurrogateSimulator, full_points
 
 
 def line_grid(n=5):

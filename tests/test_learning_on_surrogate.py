@@ -10,7 +10,7 @@ from pih_drake.learning import (
     figure4_metrics,
 )
 from pih_drake.params import ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator, full_points
+from pih_drake.sim.surrogate import SurrogateSimulator, full_points
 
 BUDGET = 3000
 

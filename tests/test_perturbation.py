@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pih_drake.perturbation import (
+from pih_drake.sim.perturbation import (
     MAX_MM,
     SIGMA_MM,
     GraspPerturbation,

@@ -1,11 +1,11 @@
-"""The quasi-static peg-in-hole prediction (pih_drake.quasistatic) on hand-checked cases."""
+"""The quasi-static peg-in-hole prediction (benchmarks.lib.quasistatic_model) on hand-checked cases."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pih_drake import quasistatic as qs
+from benchmarks.lib import quasistatic_model as qs
 
 D_PEG, D_HOLE = 0.012, 0.0128  # the cell's pipe and bore (clearance 0.4 mm)
 

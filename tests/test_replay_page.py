@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pih_drake import replay_page as R
+from pih_drake.sim import replay_page as R
 
 STATIC = (
     "<!DOCTYPE html>\n<html>\n<head>\n  <meta charset=utf-8>\n  <title>Drake MeshCat</title>\n"

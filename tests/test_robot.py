@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pih_drake.export import build_export, write_folder
-from pih_drake.kinematics import fk, load_arm, pose_vector
+from pih_drake.cell.kinematics import fk, load_arm, pose_vector
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ActionParams
 from pih_drake.robot.__main__ import main
+from pih_drake.robot.export import build_export, write_folder
 from pih_drake.robot.stream import LOG_COLUMNS, StartCheckError, load_export, run_insertion
-from pih_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,7 +54,7 @@ class RecordedArm:
         return self.scaling
 
     def set_tcp(self, pose):
-        from pih_drake.kinematics import pose_from_vector
+        from pih_drake.cell.kinematics import pose_from_vector
 
         self.calls.append(("set_tcp", list(pose)))
         self.tcp = pose_from_vector(pose)
@@ -202,8 +202,8 @@ class Block:
         return None
 sys.meta_path.insert(0, Block())
 import pih_drake.robot, pih_drake.robot.stream, pih_drake.robot.rtde, pih_drake.robot.__main__
-import pih_drake.trajectory, pih_drake.kinematics, pih_drake.export
-from pih_drake.export import build_export, to_urscript
+import pih_drake.trajectory.movements, pih_drake.cell.kinematics, pih_drake.robot.export
+from pih_drake.robot.export import build_export, to_urscript
 from pih_drake.params import ActionParams
 assert to_urscript(build_export(ActionParams(0.0, 10.0, 0.0))).startswith('def pih_insertion')
 print('ok')

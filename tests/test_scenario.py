@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from pih_drake.cell.scenario import load_scenario
 from pih_drake.config import ConfigError
-from pih_drake.scenario import load_scenario
 
 
 def test_default_scenario_loads_with_design_numbers():

@@ -10,8 +10,8 @@ import pytest
 
 from pih_drake.config import ConfigError
 from pih_drake.params import ActionParams
-from pih_drake.perturbation import GraspPerturbation, sample_perturbation
-from pih_drake.sim import REASONS, EpisodeRunner, load_sim_settings
+from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation
+from pih_drake.sim.runner import REASONS, EpisodeRunner, load_sim_settings
 
 pytestmark = pytest.mark.drake
 
@@ -65,7 +65,7 @@ def test_same_params_and_seed_give_identical_results_also_after_other_episodes(r
 
 
 def test_nonfinite_arm_command_is_a_sim_error_and_the_runner_stays_usable(runner):
-    from pih_drake import trajectory as T
+    from pih_drake.trajectory import movements as T
 
     path = T.plan_insertion(STRAIGHT, runner.scenario, runner.timing)
     times, q = T.joint_path(path, runner.scenario)
@@ -87,7 +87,7 @@ def test_results_are_complete_and_plain(runner):
         assert r.peak_travel_m >= 0 and math.isfinite(r.depth_m)
         d = r.to_dict()
         assert d["x_mm"] == r.params.x_mm and "perturbation_dx_mm" in d
-    from pih_drake import trajectory as T
+    from pih_drake.trajectory import movements as T
 
     miss = T.plan_insertion(rs[1].params, runner.scenario, runner.timing)
     assert rs[1].sim_time_s < miss.duration  # the jam stopped before the path's end
@@ -96,7 +96,7 @@ def test_results_are_complete_and_plain(runner):
 def test_unreachable_cell_reports_unreachable_without_simulating():
     import dataclasses as dc
 
-    from pih_drake.scenario import Pose, load_scenario
+    from pih_drake.cell.scenario import Pose, load_scenario
 
     sc = load_scenario()
     far = dc.replace(sc, poses=dc.replace(sc.poses, X_WH=Pose((1.5, 0.0, 0.2), (0.0, -90.0, 0.0))))

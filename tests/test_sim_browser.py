@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from chromium import launch
 
-from pih_drake import replay_page
 from pih_drake.params import ActionParams
+from pih_drake.sim import replay_page
 
 pytestmark = [pytest.mark.drake, pytest.mark.browser]
 
@@ -24,7 +24,7 @@ def recorded(tmp_path_factory):
     collector may be freed in Playwright's thread, and Meshcat aborts the process if it is
     destroyed off the thread that made it.
     """
-    from pih_drake.sim import EpisodeRunner
+    from pih_drake.sim.runner import EpisodeRunner
 
     tmp = tmp_path_factory.mktemp("replays")
     runner = EpisodeRunner()

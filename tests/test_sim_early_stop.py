@@ -22,7 +22,7 @@ PAIRS = list(csv.DictReader((Path(__file__).parent / "data" / "early_stop_pairs.
 
 @pytest.fixture(scope="module")
 def runners():
-    from pih_drake.sim import EpisodeRunner, load_sim_settings
+    from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
 
     fast = load_sim_settings()
     assert fast.early_success_depth_m and fast.start_clearance_m  # the defaults use both
@@ -52,8 +52,8 @@ def test_early_stop_never_calls_a_failing_episode_a_success(runners, row):
 def test_a_start_found_in_contact_is_simulated_again_from_the_start(runners, monkeypatch):
     # The safety net of the skipped approach: a start search that overshoots into contact
     # (injected here) is caught at the first step, and the whole approach is simulated.
-    from pih_drake.sim import EpisodeRunner
-    from pih_drake.trajectory import InsertionPath
+    from pih_drake.sim.runner import EpisodeRunner
+    from pih_drake.trajectory.movements import InsertionPath
 
     fast, _ = runners
     whole = EpisodeRunner(settings=dataclasses.replace(fast.settings, start_clearance_m=None))

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pih_drake.params import ActionParams, ParameterError, ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator, full_points
+from pih_drake.sim.surrogate import SurrogateSimulator, full_points
 
 
 @pytest.fixture(scope="module")

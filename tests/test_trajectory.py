@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pih_drake.cell.kinematics import JointLimits, UnreachableError, fk, load_ur5
+from pih_drake.cell.scenario import Scenario, load_scenario, scenario_from_data
 from pih_drake.config import ConfigError, from_dict
-from pih_drake.kinematics import JointLimits, UnreachableError, fk, load_ur5
 from pih_drake.params import ActionParams, ParameterError, ParameterGrid
-from pih_drake.scenario import Scenario, load_scenario, scenario_from_data
-from pih_drake.trajectory import (
+from pih_drake.trajectory.movements import (
     MotionTiming,
     PathGeometry,
     PlanningError,
@@ -316,8 +316,8 @@ def test_bad_timing_and_depth_are_one_line_errors(tmp_path):
 
 def test_trajectory_module_does_not_import_pydrake():
     code = (
-        "import sys, pih_drake.trajectory, pih_drake.kinematics, pih_drake.export; "
-        "from pih_drake.trajectory import plan_insertion, joint_path; "
+        "import sys, pih_drake.trajectory.movements, pih_drake.cell.kinematics, pih_drake.robot.export; "
+        "from pih_drake.trajectory.movements import plan_insertion, joint_path; "
         "from pih_drake.params import ActionParams; "
         "joint_path(plan_insertion(ActionParams(1, 10, 0))); "
         "assert 'pydrake' not in sys.modules, 'pydrake imported'"

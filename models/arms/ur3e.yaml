@@ -8,7 +8,7 @@
 #   links: physical_parameters.yaml masses; centres of mass converted back to DH frame i (the
 #       "model" values its comments name, which are those of UR's DH article).
 # Units: metres, radians, seconds, kilograms, N m.
-# Simulated by models/ur3e.urdf, written from this file by pih_drake.arm_urdf.
+# Simulated by models/ur3e.urdf, written from this file by pih_drake.cell.arm_urdf.
 model: UR3e
 series: e-Series
 controller_rate_hz: 500.0

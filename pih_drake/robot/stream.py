@@ -2,7 +2,7 @@
 
 ``run_insertion(robot, export, log_path)`` drives any object with ``URRTDE``'s methods (the
 real controller, or a recorded stand-in in the tests) through the same steps as the URScript
-program of ``pih_drake.export``, with the same numbers (read from insertion.json):
+program of ``pih_drake.robot.export``, with the same numbers (read from insertion.json):
 
 1. the actual joints against the path's first sample (``export.start_check``): refuse to
    move if any joint is off by more than the tolerance or would turn more than 180 deg, or
@@ -32,14 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.export import (
+from pih_drake.cell.kinematics import pose_vector
+from pih_drake.robot.export import (
     FORMAT_NAME,
     MOVEJ_ACCEL,
     MOVEJ_SPEED,
     STOP_DECEL_RAD_S2,
     start_check,
 )
-from pih_drake.kinematics import pose_vector
 
 #: The stream runs only with the speed slider (and any speed scaling) at 100%.
 MIN_SPEED_SCALING = 0.999
@@ -78,7 +78,9 @@ def load_export(folder: str | Path) -> LoadedExport:
     """Read ``folder/insertion.json`` (JSON only: a received file is data)."""
     p = Path(folder) / "insertion.json"
     if not p.is_file():
-        raise ExportFileError(f"EXPORT_DIR: {p} not found (python -m pih_drake.export writes it)")
+        raise ExportFileError(
+            f"EXPORT_DIR: {p} not found (python -m pih_drake.robot.export writes it)"
+        )
     try:
         d = json.loads(p.read_text())
         if d.get("format") != FORMAT_NAME or d.get("version") != 2:

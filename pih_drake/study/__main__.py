@@ -10,7 +10,7 @@ Commands (``--help`` on each for its options)::
     replay     Meshcat HTML replay of a parameter set, or of a run's best and bad points
                (--compare: side by side in one page)
     export     trajectory files of a parameter set or of a run's choice, for the robot
-    calibrate  the real cell's scenario from a taught hole pose (pih_drake.calibrate)
+    calibrate  the real cell's scenario from a taught hole pose (pih_drake.robot.calibrate)
     report     (re)build a run's report.md (and report.html), figures and tables
 
 Exit codes: 0 done, 1 failed while running, 2 bad command line, config or run directory
@@ -157,11 +157,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="trajectory files for the robot")
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run: its chosen point")
-    from pih_drake.export import add_arguments as add_export_arguments
+    from pih_drake.robot.export import add_arguments as add_export_arguments
 
-    add_export_arguments(p, params_required=False)  # the same options as pih_drake.export
+    add_export_arguments(p, params_required=False)  # the same options as pih_drake.robot.export
 
-    from pih_drake.calibrate import add_arguments as add_calibrate_arguments
+    from pih_drake.robot.calibrate import add_arguments as add_calibrate_arguments
 
     add_calibrate_arguments(
         sub.add_parser("calibrate", help="real cell scenario from a taught hole")
@@ -501,6 +501,14 @@ def cmd_report(args, argv) -> int:
     return EXIT_OK
 
 
+def cmd_calibrate(args, argv) -> int:
+    from pih_drake.robot.calibrate import run
+    from pih_drake.study.config import load_study
+
+    grid = load_study(args.config).grid.build() if args.config else None
+    return run(args, grid)
+
+
 COMMANDS = {
     "learn": cmd_learn,
     "naive": cmd_naive,
@@ -508,7 +516,7 @@ COMMANDS = {
     "bandwidth": cmd_bandwidth,
     "replay": cmd_replay,
     "export": cmd_export,
-    "calibrate": lambda args, argv: __import__("pih_drake.calibrate").calibrate.run(args),
+    "calibrate": cmd_calibrate,
     "report": cmd_report,
 }
 

@@ -32,8 +32,8 @@ from pih_drake.config import (
 from pih_drake.learning import KERNEL_REPRESENTATIONS, PAPER_BANDWIDTH, REPRESENTATIONS
 from pih_drake.learning.racing import RaceSettings
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
-from pih_drake.perturbation import MAX_MM, SIGMA_MM
 from pih_drake.resources import STUDIES_DIR
+from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM
 
 PAPER_STUDY = STUDIES_DIR / "paper.yaml"
 QUICK_STUDY = STUDIES_DIR / "quick.yaml"
@@ -160,7 +160,7 @@ class LearnerConfig:
 
 @dataclass(frozen=True)
 class PerturbationConfig:
-    """Grasp offset of the pipe per episode (``pih_drake.perturbation``): each of the two
+    """Grasp offset of the pipe per episode (``pih_drake.sim.perturbation``): each of the two
     offsets perpendicular to the pipe axis ~ N(0, sigma_mm), redrawn while its magnitude
     exceeds max_mm."""
 
@@ -185,8 +185,8 @@ class SimulatorConfig:
     """Which simulator runs an episode.
 
     Attributes:
-        backend: ``drake`` (``pih_drake.sim.EpisodeRunner``, the physics) or ``surrogate``
-            (``pih_drake.surrogate``, analytic and cheap: tests, first contact, method work).
+        backend: ``drake`` (``pih_drake.sim.runner.EpisodeRunner``, the physics) or ``surrogate``
+            (``pih_drake.sim.surrogate``, analytic and cheap: tests, first contact, method work).
         scenario: cell scenario YAML for the drake backend (default: the default cell).
         perturbation: per-episode grasp perturbation.
         surrogate: options of the surrogate backend.
@@ -381,7 +381,7 @@ def naive_points(grid: ParameterGrid, naive: NaiveConfig) -> np.ndarray:
 def _check_scenario(cfg: StudyConfig) -> None:
     if cfg.simulator.scenario is None:
         return
-    from pih_drake.scenario import load_scenario
+    from pih_drake.cell.scenario import load_scenario
 
     path = Path(cfg.simulator.scenario)
     if not path.is_file():

@@ -1,6 +1,6 @@
 """``export``: the trajectory files of a parameter set (or of a run's chosen one) for the robot.
 
-A thin wrapper over ``pih_drake.export`` with the same options: it writes the export folder,
+A thin wrapper over ``pih_drake.robot.export`` with the same options: it writes the export folder,
 ``insertion.json`` (the data: times, joint angles, TCP poses), ``insertion.script`` (the
 guarded URScript program), ``insertion.png`` (the path plot) and ``params.yaml`` (what they
 are, and which run and grid point they come from).
@@ -35,13 +35,13 @@ def chosen_params(run_dir: str | Path) -> tuple[ActionParams, str | None, dict]:
 
 
 def export(args, run_dir: str | Path | None = None) -> int:
-    """The study's ``export`` command: ``pih_drake.export``'s options plus an optional RUN_DIR.
+    """The study's ``export`` command: ``pih_drake.robot.export``'s options plus an optional RUN_DIR.
 
     With RUN_DIR the run's chosen parameter set and scenario are exported (into
     RUN_DIR/export by default, with where they came from in params.yaml); otherwise
-    ``--params``. Exit code 2 with one line on bad input, as ``python -m pih_drake.export``.
+    ``--params``. Exit code 2 with one line on bad input, as ``python -m pih_drake.robot.export``.
     """
-    from pih_drake import export as exporter
+    from pih_drake.robot import export as exporter
 
     if (args.params is None) == (run_dir is None):
         raise ConfigError("export needs either RUN_DIR or --params")

@@ -1,7 +1,7 @@
 """Meshcat HTML replays of episodes (Drake backend only: the surrogate has no scene).
 
 A replay is ``EpisodeRunner.run(params, seed, record=path)``: a self-contained HTML file
-that opens offline in a browser and says what it shows (``pih_drake.replay_page``).
+that opens offline in a browser and says what it shows (``pih_drake.sim.replay_page``).
 Replays run in a worker process like every episode, so the study process never loads
 pydrake. A run's replays are labelled here ("chosen", "bad point 1", ...) and laid side
 by side in ``compare.html`` (the paper's Figure 6), which loads them from its own folder.
@@ -12,8 +12,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-from pih_drake import replay_page
 from pih_drake.params import ActionParams
+from pih_drake.sim import replay_page
 from pih_drake.study.executors import LocalExecutor
 from pih_drake.study.rundir import atomic_write_text
 from pih_drake.study.seeds import episode_seed
@@ -26,8 +26,10 @@ class ReplayUnavailable(RuntimeError):
 
 def drake_spec(scenario: str | None, sim_cfg=None) -> SimSpec:
     """The Drake simulator of a study config's ``simulator`` section, or of a scenario file."""
-    if importlib.util.find_spec("pih_drake.sim") is None:
-        raise ReplayUnavailable("pih_drake.sim (the Drake episode simulator) is not installed")
+    if importlib.util.find_spec("pih_drake.sim.runner") is None:
+        raise ReplayUnavailable(
+            "pih_drake.sim.runner (the Drake episode simulator) is not installed"
+        )
     if sim_cfg is not None:
         return SimSpec(
             backend="drake",

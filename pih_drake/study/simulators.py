@@ -9,11 +9,11 @@ and its *result* a dict with ``success`` (bool), ``reason`` (str), ``wall_s``, `
 
 Backends (``simulator.backend`` in the study config):
 
-* ``drake``: ``pih_drake.sim.EpisodeRunner(scenario)``, built once per worker process
+* ``drake``: ``pih_drake.sim.runner.EpisodeRunner(scenario)``, built once per worker process
   (Drake diagrams do not pickle and a build costs seconds), episodes by ``run(params, seed)``.
-  ``pih_drake.sim`` is imported only here, inside the worker, so the study process itself
+  ``pih_drake.sim.runner`` is imported only here, inside the worker, so the study process itself
   never loads pydrake.
-* ``surrogate``: ``pih_drake.surrogate``, an analytic stand-in (microseconds per episode).
+* ``surrogate``: ``pih_drake.sim.surrogate``, an analytic stand-in (microseconds per episode).
 
 An exception inside an episode is a failure with reason ``sim_error``; it never escapes.
 """
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pih_drake.params import PARAM_NAMES, ActionParams
-from pih_drake.perturbation import MAX_MM, SIGMA_MM
+from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM
 
 
 @dataclass(frozen=True)
@@ -114,10 +114,10 @@ def burn_cpu(seconds: float) -> None:
 
 
 class SurrogateSimulator:
-    """The analytic surrogate of ``pih_drake.surrogate`` (success or not; no physics)."""
+    """The analytic surrogate of ``pih_drake.sim.surrogate`` (success or not; no physics)."""
 
     def __init__(self, spec: SimSpec):
-        from pih_drake.surrogate import SurrogateSimulator as Model
+        from pih_drake.sim.surrogate import SurrogateSimulator as Model
 
         self.spec = spec
         self.model = Model(sigma_mm=spec.sigma_mm, max_mm=spec.max_mm)
@@ -137,22 +137,22 @@ class SurrogateSimulator:
 
 
 class DrakeSimulator:
-    """``pih_drake.sim.EpisodeRunner``, built once per process.
+    """``pih_drake.sim.runner.EpisodeRunner``, built once per process.
 
     The grasp perturbation is drawn here from the episode seed with the study's sigma and
-    truncation (``pih_drake.perturbation.sample_perturbation``, the runner's own draw for
+    truncation (``pih_drake.sim.perturbation.sample_perturbation``, the runner's own draw for
     the paper's values), so a study can change the perturbation without a new scenario.
     """
 
     def __init__(self, spec: SimSpec):
-        from pih_drake.scenario import load_scenario
-        from pih_drake.sim import EpisodeRunner  # lazily: only worker processes load pydrake
+        from pih_drake.cell.scenario import load_scenario
+        from pih_drake.sim.runner import EpisodeRunner  # lazily: only worker processes load pydrake
 
         self.spec = spec
         self.runner = EpisodeRunner(load_scenario(spec.scenario))
 
     def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
-        from pih_drake.perturbation import GraspPerturbation, sample_perturbation
+        from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation
 
         if self.spec.sigma_mm > 0:
             pert = sample_perturbation(seed, self.spec.sigma_mm, self.spec.max_mm)

@@ -36,11 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
+from pih_drake.cell.kinematics import ARM_NAMES, KinematicsError, pose_from_vector, pose_vector
+from pih_drake.cell.scenario import Pose, Scenario, load_scenario
 from pih_drake.config import ConfigError, to_dict
-from pih_drake.kinematics import ARM_NAMES, KinematicsError, pose_from_vector, pose_vector
 from pih_drake.params import ParameterGrid
-from pih_drake.scenario import Pose, Scenario, load_scenario
-from pih_drake.trajectory import joint_path, plan_insertion
+from pih_drake.trajectory.movements import joint_path, plan_insertion
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _POSE = re.compile(rf"^\s*p?\s*\[\s*({_NUM}(?:\s*,\s*{_NUM}){{5}})\s*\]\s*$")
@@ -139,8 +139,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="FILE", default="cell_scenario.yaml", help="scenario to write")
 
 
-def run(args: argparse.Namespace) -> int:
-    """The calibrate command: exit 0 all reachable, 1 some not (listed), 2 bad input."""
+def run(args: argparse.Namespace, grid: ParameterGrid | None = None) -> int:
+    """The calibrate command: exit 0 all reachable, 1 some not (listed), 2 bad input.
+
+    ``grid`` is the study grid whose points are checked (the caller resolves ``--config``);
+    default the paper's.
+    """
     base = load_scenario(args.scenario)
     if args.hole_pose is not None:
         hole, taught = parse_ur_pose(args.hole_pose), args.hole_pose
@@ -153,12 +157,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out: {out} is a folder; give a file name")
     if not out.absolute().parent.is_dir():
         raise ConfigError(f"--out: folder {out.absolute().parent} does not exist")
-    if args.config:
-        from pih_drake.study.config import load_study
-
-        grid = load_study(args.config).grid.build()
-    else:
-        grid = ParameterGrid.paper()
+    grid = grid if grid is not None else ParameterGrid.paper()
     sc = cell_scenario(hole, args.arm, base)
     bad = unreachable_points(sc, grid)
     tmp = out.with_name(f".{out.name}.tmp")

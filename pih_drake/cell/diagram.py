@@ -1,7 +1,7 @@
 """The robot cell as a Drake diagram: UR5, Robotiq 2F-85, pipe and spring-mounted fitting.
 
 ``build_cell(scenario)`` builds (once per process: Drake 1.51 leaks a plant per build) a
-discrete MultibodyPlant + SceneGraph diagram from a :class:`~pih_drake.scenario.Scenario`:
+discrete MultibodyPlant + SceneGraph diagram from a :class:`~pih_drake.cell.scenario.Scenario`:
 
 * ``models/cell.dmd.yaml`` places the table, the UR5 (base at ``poses.X_WB``), the gripper on
   the flange, the feeder (slide frame at ``poses.X_WH``), the fitting and the pipe.
@@ -57,11 +57,11 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
-from pih_drake.cell_models import PART_FILES, part_model_texts
+from pih_drake.cell.kinematics import JOINT_NAMES, load_arm
+from pih_drake.cell.models import PART_FILES, part_model_texts
+from pih_drake.cell.scenario import Scenario, load_scenario
 from pih_drake.config import ConfigError
-from pih_drake.kinematics import JOINT_NAMES, load_arm
 from pih_drake.resources import MODELS_DIR
-from pih_drake.scenario import Scenario, load_scenario
 
 #: Arm joint names in DH order (q = DH theta).
 UR5_JOINTS = JOINT_NAMES

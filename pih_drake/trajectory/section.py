@@ -5,7 +5,7 @@ extreme points towards each other lie in that plane too (a tilted cylinder's cro
 an ellipse whose extreme point along x_H is on the x_H axis), so the section decides contact
 between the ideal parts there. Not always: a pipe whose end face crosses the entry plane far
 off the axis (|x| of a few millimetres) can first touch the edge at the bore's sides, out of
-the plane, where the section still sees a gap; ``pih_drake.clearance`` bounds the 3D distance
+the plane, where the section still sees a gap; ``pih_drake.trajectory.clearance`` bounds the 3D distance
 for what must be certain (where an episode may start). The section is used for planning:
 
 * pipe: the rectangle of width 2r behind the end face. With the end-face centre ``c`` and

@@ -244,7 +244,7 @@ class Scenario:
     """
 
     #: The arm that runs the insertion, real and simulated: ``models/arms/<arm>.yaml``
-    #: (kinematics, limits, controller rate) and its URDF (``pih_drake.kinematics.ARM_NAMES``).
+    #: (kinematics, limits, controller rate) and its URDF (``pih_drake.cell.kinematics.ARM_NAMES``).
     arm: Literal["ur5", "ur5e", "ur10e", "ur3e"]
     pipe: PipeConfig
     fitting: FittingConfig

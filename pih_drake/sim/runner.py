@@ -1,6 +1,6 @@
 """Episode simulation: one perturbed insertion in Drake, judged success or failure, fast.
 
-``EpisodeRunner`` builds the cell diagram once (``pih_drake.cell.add_cell``) plus a trajectory
+``EpisodeRunner`` builds the cell diagram once (``pih_drake.cell.diagram.add_cell``) plus a trajectory
 source feeding the UR5's joint PD controllers, and runs any number of episodes by resetting
 one context:
 
@@ -9,7 +9,7 @@ one context:
     result.success, result.reason                 # True, "inserted"
 
 An episode is fixed by (parameters, seed): the seed draws the grasp perturbation
-(``pih_drake.perturbation``), which is set on the cell's locked grasp-offset joints without
+(``pih_drake.sim.perturbation``), which is set on the cell's locked grasp-offset joints without
 rebuilding anything; the simulation itself is deterministic.
 
 Control: the planned joint path (``trajectory.joint_path``: closed-form UR5 IK on one branch)
@@ -57,11 +57,11 @@ from typing import Annotated
 
 import numpy as np
 
+from pih_drake.cell.scenario import Scenario, load_scenario
 from pih_drake.config import between, load_file
 from pih_drake.params import ActionParams
-from pih_drake.perturbation import GraspPerturbation, sample_perturbation
 from pih_drake.resources import MODELS_DIR
-from pih_drake.scenario import Scenario, load_scenario
+from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation
 
 DEFAULT_SIM = MODELS_DIR / "default_sim.yaml"
 
@@ -86,7 +86,7 @@ class SimSettings:
     record_fps: Annotated[float, between(1.0, 1000.0)] = 30.0
     #: Start the simulation (in movement 1 or 2) where the pipe, at its actual grasp offset,
     #: could first come this close (>= both hydroelastic margins) to the ideal fitting, by a
-    #: 3D distance bound (pih_drake.clearance); the free approach before it is skipped.
+    #: 3D distance bound (pih_drake.trajectory.clearance); the free approach before it is skipped.
     #: null: simulate the whole path.
     start_clearance_m: Annotated[float | None, between(0.0, 0.01, null=True)] = 0.0005
     #: The insertion is certain, in any movement, once the whole end face (its shallowest rim
@@ -175,7 +175,7 @@ class _Rig:
         from pydrake.systems.primitives import TrajectorySource
         from pydrake.trajectories import PiecewisePolynomial
 
-        from pih_drake import cell as C
+        from pih_drake.cell import diagram as C
 
         builder = DiagramBuilder()
         self.cell = C.add_cell(builder, scenario, None)
@@ -223,7 +223,7 @@ class EpisodeRunner:
     """
 
     def __init__(self, scenario: Scenario | None = None, settings: SimSettings | None = None):
-        from pih_drake import trajectory as T
+        from pih_drake.trajectory import movements as T
 
         t0 = time.perf_counter()
         self.settings = settings if settings is not None else load_sim_settings()
@@ -259,8 +259,8 @@ class EpisodeRunner:
             perturbation: use these grasp offsets instead of the seed's draw (for
                 controlled experiments, e.g. the unperturbed grasp ``GraspPerturbation()``).
         """
-        from pih_drake import trajectory as T
-        from pih_drake.kinematics import KinematicsError
+        from pih_drake.cell.kinematics import KinematicsError
+        from pih_drake.trajectory import movements as T
 
         t0 = time.perf_counter()
         params = params if isinstance(params, ActionParams) else ActionParams(*params)
@@ -310,7 +310,7 @@ class EpisodeRunner:
             X_HP: optional (N, 4, 4) commanded poses of the nominal pipe end P in H at
                 ``times`` (for the jam test); default the plan of ``params``.
         """
-        from pih_drake import trajectory as T
+        from pih_drake.trajectory import movements as T
 
         t0 = time.perf_counter()
         path = T.plan_insertion(params, self.scenario, self.timing)
@@ -322,7 +322,7 @@ class EpisodeRunner:
     # -- internals ------------------------------------------------------------------------
     def _recording_rig(self) -> _Rig:
         if self._rec_rig is None:
-            from pih_drake.cell import make_meshcat
+            from pih_drake.cell.diagram import make_meshcat
 
             mc = make_meshcat()
             self._rec_rig = _Rig(self.scenario, self.settings, mc)
@@ -404,7 +404,7 @@ class EpisodeRunner:
 
     def _advance(self, rig, pp, q, pert, t_start, t_cmd, p_cmd, t_insert, T_end, t0, record):
         """Reset the context to the episode's state at ``t_start`` and simulate to the end."""
-        from pih_drake import cell as C
+        from pih_drake.cell import diagram as C
 
         st = self.settings
         ctx, pc = rig.context, rig.plant_context
@@ -613,7 +613,7 @@ FITTING_MESHCAT_PATH = "/drake/visualizer/fitting/fitting/fitting/body"
 
 def _write_replay(rig: _Rig, record: str | Path, result: EpisodeResult, path, st) -> Path:
     """Write the episode just recorded on ``rig`` as a captioned replay page."""
-    from pih_drake import replay_page
+    from pih_drake.sim import replay_page
 
     mc = rig.meshcat
     if not mc.HasPath(FITTING_MESHCAT_PATH):

@@ -1,6 +1,6 @@
 """The paper's three-movement insertion as a timed path of the pipe in the hole frame.
 
-Geometry (all in the hole frame H of ``pih_drake.scenario``; docs/trajectory.md has a figure):
+Geometry (all in the hole frame H of ``pih_drake.cell.scenario``; docs/trajectory.md has a figure):
 
 * H: origin at the centre of the bore's entry face, +z_H out of the fitting towards the
   arriving pipe, +x_H world up, y_H = z_H x x_H. The fitting's material is z_H < 0.
@@ -20,7 +20,7 @@ Geometry (all in the hole frame H of ``pih_drake.scenario``; docs/trajectory.md 
   centre at x_H = x, moved along the bore axis (-z_H), first touches the ideal fitting: its
   entry face (leading rim point on the plane z_H = 0), the bore's entry edge (against the
   end face, or against the pipe's upper side with the tip already inside the bore), or the
-  bore's bottom (``pih_drake.section.first_touch_z``, closed form). No part of the ideal pipe
+  bore's bottom (``pih_drake.trajectory.section.first_touch_z``, closed form). No part of the ideal pipe
   is inside the fitting's material there. A pipe that slides in freely stops at the
   commanded depth. With the tip inside the bore, movement 2 then presses the pipe's upper
   side up against the bore: that is where the fitting's compliance works (the paper's
@@ -50,14 +50,14 @@ from typing import Literal
 
 import numpy as np
 
-from pih_drake import clearance, section
-from pih_drake import kinematics as K
+from pih_drake.cell import kinematics as K
+from pih_drake.cell.kinematics import DEFAULT_BRANCH, JointPath, follow_branch  # noqa: F401 (API)
+from pih_drake.cell.scenario import Scenario, load_scenario
+from pih_drake.cell.transforms import inv_pose
 from pih_drake.config import ConfigError, load_file
-from pih_drake.kinematics import DEFAULT_BRANCH, JointPath, follow_branch  # noqa: F401 (API)
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.resources import MODELS_DIR
-from pih_drake.scenario import Scenario, load_scenario
-from pih_drake.transforms import inv_pose
+from pih_drake.trajectory import clearance, section
 
 DEFAULT_MOTION = MODELS_DIR / "default_motion.yaml"
 
@@ -378,7 +378,7 @@ class InsertionPath:
 
         The pipe is displaced in the gripper by ``offset_m`` = (dx, dy) along its own x_P /
         y_P axes; the fitting is the ideal one at rest. The distance is bounded from below in
-        3D (``pih_drake.clearance.gap_lower_bound``), and time advances by that bound less
+        3D (``pih_drake.trajectory.clearance.gap_lower_bound``), and time advances by that bound less
         ``clearance_m`` over a bound of the speed of every pipe point (conservative
         advancement): movement 1 is a translation at <= ``timing.linear_speed_m_s``;
         movement 2 turns the pipe about its fixed rotation point at <= the profile's peak

@@ -29,9 +29,9 @@ from typing import Literal
 
 import numpy as np
 
+from pih_drake.cell.transforms import inv_pose as _inv
 from pih_drake.config import ConfigError, from_dict, load_yaml
 from pih_drake.resources import MODELS_DIR
-from pih_drake.transforms import inv_pose as _inv
 
 ARMS_DIR = MODELS_DIR / "arms"
 #: Arms with a model file ``models/arms/<name>.yaml`` (the scenario's ``arm`` field).

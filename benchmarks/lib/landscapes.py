@@ -4,7 +4,7 @@ Each landscape has ``grid``, ``truth`` (true success probability per grid point,
 (G,)) and a seeded ``simulate(index, seed) -> bool``. Same ``(index, seed)``, same outcome.
 
 - :class:`SurrogateLandscape`: the analytic peg-in-hole surrogate of
-  ``pih_drake.surrogate`` (a capture band in x and theta, shrinking at steep phi).
+  ``pih_drake.sim.surrogate`` (a capture band in x and theta, shrinking at steep phi).
 - :class:`NarrowBestLandscape`: a broad region of 0.95 success with, just beside it, a
   narrow region (9 grid points) of 0.998: only the narrow one reaches 0.99.
 - :class:`PlateauCliffLandscape`: a plateau of 0.99-0.999 success that ends in a cliff (one
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from pih_drake.params import ParameterGrid
-from pih_drake.surrogate import SurrogateSimulator
+from pih_drake.sim.surrogate import SurrogateSimulator
 
 
 class Landscape:

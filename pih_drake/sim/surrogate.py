@@ -5,7 +5,7 @@ Not physics and not a replacement for Drake: a cheap, deterministic function
 insertion, and with its true success probability computable on any grid. Numbers in mm
 and degrees.
 
-The perturbation (``pih_drake.perturbation``): the pipe is displaced in the gripper by ``u``
+The perturbation (``pih_drake.sim.perturbation``): the pipe is displaced in the gripper by ``u``
 (in the motion plane, perpendicular to the pipe) and ``v`` (out of the plane), each drawn
 from N(0, 0.35 mm) and redrawn while its magnitude exceeds 0.49 mm.
 
@@ -47,7 +47,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from pih_drake.params import PARAM_NAMES, ActionParams, ParameterError, ParameterGrid
-from pih_drake.perturbation import MAX_MM, SIGMA_MM, truncated_normal
+from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM, truncated_normal
 
 
 @dataclass(frozen=True)
