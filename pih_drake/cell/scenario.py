@@ -51,12 +51,24 @@ def rpy_matrix(rpy_rad: np.ndarray) -> np.ndarray:
     )
 
 
+#: Physical ranges of a cell's numbers: finite, and generous for any real peg-in-hole cell
+#: (a part smaller than 0.1 m across, a pose within 10 m of the world origin), so that a
+#: typing slip (1e300, 1e-300, degrees for metres) is one line, not a NaN in a simulation.
+Metres = Annotated[float, between(-10, 10)]
+Degrees = Annotated[float, between(-360, 360)]
+
+
+def _size(hi: float, lo_open: bool = True):
+    """A size or material constant in (0, hi] (``lo_open=False``: [0, hi])."""
+    return Annotated[float, between(0, hi, lo_open=lo_open)]
+
+
 @dataclass(frozen=True)
 class Pose:
     """A rigid transform: translation in metres, orientation as roll-pitch-yaw in degrees."""
 
-    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    translation: tuple[Metres, Metres, Metres] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[Degrees, Degrees, Degrees] = (0.0, 0.0, 0.0)
 
     def matrix(self) -> np.ndarray:
         """4x4 homogeneous matrix of this pose."""
@@ -78,9 +90,9 @@ class PipeConfig:
     a solid cylinder of the pipe's outer size with mass ``mass_kg`` (a steel tube, 1 mm wall).
     """
 
-    radius_m: Positive
-    length_m: Positive
-    mass_kg: Positive
+    radius_m: _size(0.1)
+    length_m: _size(2.0)
+    mass_kg: _size(50.0)
 
 
 @dataclass(frozen=True)
@@ -95,13 +107,13 @@ class FittingConfig:
         mass_kg: moving mass on the slide (fitting and carriage).
     """
 
-    bore_radius_m: Positive
-    bore_depth_m: Positive
-    chamfer_m: NonNegative
+    bore_radius_m: _size(0.1)
+    bore_depth_m: _size(0.5)
+    chamfer_m: _size(0.05, lo_open=False)
     bore_sides: Annotated[int, between(8, 512)]
-    outer_across_flats_m: float
-    floor_m: Positive
-    mass_kg: Positive
+    outer_across_flats_m: _size(0.5)
+    floor_m: _size(0.5)
+    mass_kg: _size(50.0)
 
     def __post_init__(self) -> None:
         outer = self.bore_radius_m + self.chamfer_m
@@ -122,10 +134,10 @@ class FeederConfig:
     viscous damping damping_N_s_m; travel limits [0, travel_m].
     """
 
-    spring_stiffness_N_m: Positive
-    spring_preload_N: NonNegative
-    damping_N_s_m: NonNegative
-    travel_m: Positive
+    spring_stiffness_N_m: _size(1e7)
+    spring_preload_N: _size(1e4, lo_open=False)
+    damping_N_s_m: _size(1e5, lo_open=False)
+    travel_m: _size(0.5)
 
 
 @dataclass(frozen=True)
@@ -149,12 +161,12 @@ class PartContact:
             (docs/simulation.md).
     """
 
-    hydroelastic_modulus_Pa: Annotated[float | None, between(0, lo_open=True, null=True)]
-    resolution_hint_m: Annotated[float | None, between(0, lo_open=True, null=True)]
-    hunt_crossley_dissipation_s_m: NonNegative
-    margin_m: NonNegative
-    mu_static: NonNegative
-    mu_dynamic: NonNegative
+    hydroelastic_modulus_Pa: Annotated[float | None, between(0, 1e13, lo_open=True, null=True)]
+    resolution_hint_m: Annotated[float | None, between(0, 0.1, lo_open=True, null=True)]
+    hunt_crossley_dissipation_s_m: _size(1e3, lo_open=False)
+    margin_m: _size(0.01, lo_open=False)
+    mu_static: _size(10.0, lo_open=False)
+    mu_dynamic: _size(10.0, lo_open=False)
 
     def __post_init__(self) -> None:
         if self.mu_dynamic > self.mu_static:
@@ -173,7 +185,7 @@ class ContactConfig:
     discrete_approximation: Literal["sap", "lagged", "similar"]
     pipe: PartContact
     fitting: PartContact
-    point_stiffness_N_m: Positive
+    point_stiffness_N_m: _size(1e9)
 
 
 @dataclass(frozen=True)
@@ -185,7 +197,7 @@ class SimConfig:
     fitting.
     """
 
-    time_step_s: Annotated[float, between(0, 0.01, lo_open=True)]
+    time_step_s: Annotated[float, between(1e-6, 0.01)]  # a step below 1 us never ends
     gravity_compensation: bool
 
 
@@ -198,7 +210,7 @@ class ModelFiles:
     """
 
     directives: str
-    home_q_deg: tuple[float, float, float, float, float, float]
+    home_q_deg: tuple[Degrees, Degrees, Degrees, Degrees, Degrees, Degrees]
 
     def path(self, name: str) -> Path:
         p = Path(name)
@@ -227,8 +239,8 @@ class CellPoses:
     X_WH: Pose
     X_FT: Pose
     X_TP: Pose
-    table_top_z_m: float
-    table_xy_m: tuple[float, float]
+    table_top_z_m: Metres
+    table_xy_m: tuple[Metres, Metres]
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,43 @@ def parse_ur_pose(text: str, flag: str = "--hole-pose") -> np.ndarray:
     v = np.array([float(s) for s in m.group(1).split(",")])
     if not np.all(np.isfinite(v)):
         raise ConfigError(f"{flag} values must be finite, got {text!r}")
+    return _checked_pose(v, flag)
+
+
+#: Farthest a taught position may be from the arm's base, per axis (m): the largest UR arm
+#: (UR10e) reaches 1.3 m, so a larger number is a unit or typing slip.
+MAX_POSE_M = 5.0
+
+
+def _checked_pose(v: np.ndarray, flag: str) -> np.ndarray:
+    """A UR pose vector inside physical ranges: positions within :data:`MAX_POSE_M`, a
+    rotation vector of angle (norm) at most 2 pi, each component in [-2 pi, 2 pi].
+
+    Raises:
+        ConfigError: one line naming the component; rotations beyond 2 pi say they look
+            like degrees (the pose vector's rotation is in radians).
+    """
+    for k, name in enumerate("xyz"):
+        if abs(v[k]) > MAX_POSE_M:
+            raise ConfigError(
+                f"{flag} {name} must be in [-{MAX_POSE_M:g}, {MAX_POSE_M:g}] m, got {v[k]:g}"
+                " (positions are in metres)"
+            )
+    for k, name in enumerate(("rx", "ry", "rz"), 3):
+        if abs(v[k]) > 2 * math.pi:
+            hint = (
+                f": that looks like degrees (the rotation vector is in radians: {v[k]:g} deg"
+                f" = {math.radians(v[k]):.4g} rad)"
+                if abs(v[k]) <= 360
+                else " (the rotation vector is in radians)"
+            )
+            raise ConfigError(f"{flag} {name} must be in [-2 pi, 2 pi] rad, got {v[k]:g}{hint}")
+    angle = float(np.linalg.norm(v[3:]))
+    if angle > 2 * math.pi:
+        raise ConfigError(
+            f"{flag} rotation vector (rx, ry, rz) must have a length (the angle) of at most"
+            f" 2 pi rad, got {angle:.4g}: that looks like degrees"
+        )
     return v
 
 
