@@ -228,3 +228,22 @@ def test_a_shipped_study_is_found_by_name_from_any_folder(tmp_path, monkeypatch)
     assert load_study("quick").name == "quick"
     with pytest.raises(ConfigError, match="config file not found: nope"):
         load_study("nope")
+
+
+def test_an_empty_config_file_is_an_error_naming_it(tmp_path, capsys):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# nothing set yet\n")
+    cheap = [
+        "--simulator",
+        "surrogate",
+        "--executor",
+        "inline",
+        "--iterations",
+        "1",
+        "--no-progress",
+    ]
+    code = main(["learn", "--config", str(empty), "--out", str(tmp_path / "run"), *cheap])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"{empty}: the config file is empty" in err[0], err
+    assert not (tmp_path / "run").exists()
+    assert load_study(None).iterations == 3000  # a bare `learn` keeps the paper's study

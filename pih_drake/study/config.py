@@ -452,8 +452,11 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
     """
     p = study_path(path)
     data = load_yaml(p)
-    if data is None:
-        data = {}
+    if data is None:  # an empty file is a mistake, not "all defaults" (the paper's 3000 runs)
+        raise ConfigError(
+            f"{p}: the config file is empty (state what differs from the defaults, e.g."
+            " 'name: mine'; without --config, learn runs the paper's study)"
+        )
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
     data = apply_overrides(data, overrides or {})
