@@ -127,7 +127,10 @@ def test_a_run_directory_from_before_the_option_keeps_its_fixed_bandwidth(tmp_pa
     meta = json.loads((run / "run.json").read_text())
     del meta["config_sha256"], meta["config_identity"]  # nor did it remember its config
     (run / "run.json").write_text(json.dumps(meta))
-    opened, cfg = RunDir.open(run)
+    for log in run.glob("*.jsonl"):  # whose rows carried no identity
+        rows = [json.loads(line) for line in log.read_text().splitlines()]
+        log.write_text("".join(json.dumps(r) + "\n" for r in rows if r.pop("identity")))
+    opened, cfg = RunDir.open(run, accept_unverified=True)  # such a run is read on request
     assert cfg.learner.bandwidth_selection == "fixed"
     assert type(make_learner(cfg, cfg.grid.build())) is learning.EliminationLearner
 

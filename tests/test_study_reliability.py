@@ -113,6 +113,9 @@ def test_a_run_from_before_a_new_option_existed_still_resumes_and_reports(tmp_pa
     del meta["config_identity"]["naive"]["slices"]
     meta["config_sha256"] = config_hash(meta["config_identity"])
     meta_path.write_text(json.dumps(meta))
+    for log in (run / "learn.jsonl", run / "resample.jsonl"):  # rows carried no identity yet
+        rows = [json.loads(line) for line in log.read_text().splitlines()]
+        log.write_text("".join(json.dumps(r) + "\n" for r in rows if r.pop("identity")))
     _edit_config(run, lambda d: d["naive"].pop("slices"))
     assert main(["report", str(run)]) == 0
     assert main(["learn", "--resume", str(run), "--iterations", "32", *INLINE]) == 0

@@ -222,6 +222,7 @@ def test_resume_refuses_a_log_that_does_not_match_the_learner(tmp_path):
     assert main(["learn", "--config", str(study), "--out", str(run), *INLINE]) == 0
     rows = [json.loads(line) for line in (run / "learn.jsonl").read_text().splitlines()]
     rows[5]["index"] = (rows[5]["index"] + 1) % 648  # as if the code had changed
+    rows[5].update(RunDir.open(run)[1].grid.build().params(rows[5]["index"]).as_dict())
     (run / "learn.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     (run / "learn.ckpt").unlink()
     opened, cfg = RunDir.open(run)

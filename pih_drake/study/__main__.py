@@ -13,9 +13,10 @@ Commands (``--help`` on each for its options)::
     calibrate  the real cell's scenario from a taught hole pose (pih_drake.robot.calibrate)
     report     (re)build a run's report.md (and report.html), figures and tables
 
-Exit codes: 0 done, 1 failed while running, 2 bad command line, config or run directory
-(one line naming the field, file or line; nothing written; also: the run directory is being
-written by another process), 130 interrupted by Ctrl-C or SIGTERM (the run directory can be
+Exit codes: 0 done, 1 failed while running (also: a file-system error after episodes ran;
+what is logged stays), 2 bad command line, config or run directory, or a file that cannot be
+read or written (one line naming the field, file or line, or the path and the cause; nothing
+written; also: the run directory is being written by another process), 130 interrupted by Ctrl-C or SIGTERM (the run directory can be
 resumed).
 """
 
@@ -79,6 +80,7 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
         help="study YAML, or a shipped study by name: paper (default), quick, paper_map",
     )
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    _add_unverified(p)
     p.add_argument("--seed", type=int, metavar="S", help="study seed")
     if learn:
         p.add_argument("--iterations", type=int, metavar="N", help="simulations to learn from")
@@ -94,6 +96,21 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
     _add_exec_options(p)
     p.add_argument("--simulator", choices=("drake", "surrogate"), help="simulator backend")
     p.add_argument("--out", metavar="DIR", help="run directory to create (default runs/...)")
+
+
+def _add_unverified(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--accept-unverified",
+        action="store_true",
+        help="open a run whose run.json has no config_sha256 (written before the hash existed)",
+    )
+
+
+def _open_run(args, path):
+    """``RunDir.open(path)`` with the command's ``--accept-unverified``."""
+    from pih_drake.study.rundir import RunDir
+
+    return RunDir.open(path, accept_unverified=getattr(args, "accept_unverified", False))
 
 
 def _add_exec_options(p: argparse.ArgumentParser) -> None:
@@ -128,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
         "resample", help="re-simulate a run's best candidates (sequential or N each)"
     )
     p.add_argument("run_dir", metavar="RUN_DIR")
+    _add_unverified(p)
     p.add_argument("--candidates", type=int, metavar="K", help="candidates (paper: 10)")
     p.add_argument("--repeats", type=int, metavar="N", help="N episodes each, fixed (paper: 500)")
     p.add_argument(
@@ -154,12 +172,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="RUN_DIR: write replays/compare.html, its replays side by side (records them if none)",
     )
+    _add_unverified(p)
 
     p = sub.add_parser("export", help="trajectory files for the robot")
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run: its chosen point")
     from pih_drake.robot.export import add_arguments as add_export_arguments
 
     add_export_arguments(p, params_required=False)  # the same options as pih_drake.robot.export
+    _add_unverified(p)
 
     from pih_drake.robot.calibrate import add_arguments as add_calibrate_arguments
 
@@ -170,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="(re)build a run's report from its files")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--naive", metavar="NAIVE_RUN", help="a naive run to compare with")
+    _add_unverified(p)
     return ap
 
 
@@ -236,7 +257,7 @@ def _new_or_resumed(args, kind: str):
 
     overrides = _overrides(args)
     if args.resume:
-        run, cfg = RunDir.open(args.resume)
+        run, cfg = _open_run(args, args.resume)
         if run.kind != kind:
             raise ConfigError(f"--resume: {args.resume} is a {run.kind} run, not {kind}")
         given = {k for k in OVERRIDES if getattr(args, k, None) is not None}
@@ -276,6 +297,7 @@ def _run_stage(args, argv, kind: str, body) -> int:
     path, cfg, new = _new_or_resumed(args, kind)
     if not new:
         RunDir(path).lock()  # before the executor starts: a second writer is refused at once
+        _open_run(args, path)  # and, locked, the run checked again: no writer changed it since
     try:
         return _run_stage_locked(args, argv, kind, body, path, cfg, new)
     finally:
@@ -291,7 +313,7 @@ def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
         if new:
             run = RunDir.create(path, cfg, kind, argv)  # locks it
         else:
-            run = RunDir(path)
+            run = RunDir(path, cfg)
             _write_config(run, cfg)
         print(f"run directory: {run.path}", file=sys.stderr, flush=True)
         session = run.start_session(argv, f"{executor.name}x{executor.workers}")
@@ -310,12 +332,34 @@ def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
         except ExecutorError as e:
             print(f"error: {e}", file=sys.stderr)
             return EXIT_FAILED
+        except OSError as e:  # the disk failed after work was done: what is logged stays
+            print(f"error: {os_error_text(e)}", file=sys.stderr)
+            return EXIT_FAILED
         finally:
-            run.end_session(session, time.perf_counter() - t0, status)
+            _end_session(run, session, time.perf_counter() - t0, status)
     finally:
         executor.close()
     print(f"done: {run.path}", file=sys.stderr)
     return EXIT_OK
+
+
+def os_error_text(e: OSError) -> str:
+    """One line for a file-system error: the path and the cause (``EROFS``, ``ENOSPC``...)."""
+    import errno
+
+    code = errno.errorcode.get(e.errno or 0, "")
+    cause = (e.strerror or type(e).__name__) + (f" ({code})" if code else "")
+    where = e.filename if e.filename is not None else "a file"
+    extra = f" -> {e.filename2}" if e.filename2 is not None else ""
+    return f"{where}{extra}: {cause}"
+
+
+def _end_session(run, session: int, wall_s: float, status: str) -> None:
+    """Record the session's end; a disk that fails here too is said, not raised again."""
+    try:
+        run.end_session(session, wall_s, status)
+    except OSError as e:
+        print(f"note: the session's end is not recorded ({os_error_text(e)})", file=sys.stderr)
 
 
 def cmd_learn(args, argv) -> int:
@@ -354,9 +398,8 @@ def cmd_bandwidth(args, argv) -> int:
 
 
 def cmd_resample(args, argv) -> int:
-    from pih_drake.study.rundir import RunDir
 
-    run, cfg = RunDir.open(args.run_dir)
+    run, cfg = _open_run(args, args.run_dir)
     run.lock()
     try:
         return _resample_locked(args, argv, run, cfg)
@@ -409,8 +452,11 @@ def _resample_locked(args, argv, run, cfg) -> int:
                 file=sys.stderr,
             )
             return EXIT_INTERRUPTED
+        except OSError as e:  # the disk failed after work was done: what is logged stays
+            print(f"error: {os_error_text(e)}", file=sys.stderr)
+            return EXIT_FAILED
         finally:
-            run.end_session(session, time.perf_counter() - t0, status)
+            _end_session(run, session, time.perf_counter() - t0, status)
     finally:
         executor.close()
     print(f"done: {run.file('resample.csv')}", file=sys.stderr)
@@ -463,9 +509,8 @@ def cmd_replay(args, argv) -> int:
         res = replay.replay_params(params, args.seed, out, scenario=args.scenario)
         print(f"{out}: {res['reason']}", file=sys.stderr)
         return EXIT_OK
-    from pih_drake.study.rundir import RunDir
 
-    run, cfg = RunDir.open(args.run_dir)
+    run, cfg = _open_run(args, args.run_dir)
     if args.compare or not args.out:  # writes into the run directory
         run.lock()
     try:
@@ -488,10 +533,9 @@ def cmd_export(args, argv) -> int:
 
 def cmd_report(args, argv) -> int:
     from pih_drake.study import finish
-    from pih_drake.study.rundir import RunDir
 
-    run, cfg = RunDir.open(args.run_dir)
-    naive = RunDir.open(args.naive) if args.naive else None
+    run, cfg = _open_run(args, args.run_dir)
+    naive = _open_run(args, args.naive) if args.naive else None
     run.lock()  # the report is written into the run directory
     try:
         out = finish.build_report(run, cfg, naive=naive)
@@ -555,6 +599,9 @@ def _main(argv: list[str] | None = None) -> int:
     except ExecutorError as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as e:  # a file that cannot be read or written: nothing was done with it
+        print(f"error: {os_error_text(e)}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -14,13 +14,15 @@ from pih_drake.config import ConfigError
 from pih_drake.params import ActionParams
 
 
-def chosen_params(run_dir: str | Path) -> tuple[ActionParams, str | None, dict]:
+def chosen_params(
+    run_dir: str | Path, accept_unverified: bool = False
+) -> tuple[ActionParams, str | None, dict]:
     """The chosen parameter set of a learn run, its scenario, and its table row."""
     from pih_drake.study import selection
     from pih_drake.study.rundir import RunDir
     from pih_drake.study.runner import load_learn_state
 
-    run, cfg = RunDir.open(run_dir)
+    run, cfg = RunDir.open(run_dir, accept_unverified=accept_unverified)
     if run.kind != "learn":
         raise ConfigError(f"RUN_DIR: {run_dir} is a {run.kind} run; export needs a learn run")
     grid = cfg.grid.build()
@@ -47,7 +49,11 @@ def export(args, run_dir: str | Path | None = None) -> int:
         raise ConfigError("export needs either RUN_DIR or --params")
     if run_dir is None:
         return exporter.run(args)
-    params, run_scenario, chosen = chosen_params(run_dir)
+    from pih_drake.study.rundir import RunDir
+
+    params, run_scenario, chosen = chosen_params(
+        run_dir, accept_unverified=getattr(args, "accept_unverified", False)
+    )
     info = {
         "run": str(Path(run_dir).resolve()),
         "grid_index": chosen["index"],
@@ -56,5 +62,5 @@ def export(args, run_dir: str | Path | None = None) -> int:
         "resampled_n": chosen["n"],
     }
     return exporter.run(
-        args, params=params, scenario=run_scenario, folder=Path(run_dir) / "export", info=info
+        args, params=params, scenario=run_scenario, folder=RunDir(run_dir).file("export"), info=info
     )

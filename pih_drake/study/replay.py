@@ -10,6 +10,7 @@ by side in ``compare.html`` (the paper's Figure 6), which loads them from its ow
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 from pih_drake.params import ActionParams
@@ -88,6 +89,11 @@ def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
     bad = selection.bad_points(learner, grid, rows, chosen["index"], cfg.report.bad_points)
     folder = Path(out_dir) if out_dir is not None else run.file("replays")
     folder.mkdir(parents=True, exist_ok=True)
+
+    def target(name: str) -> Path:
+        # in the run directory: checked not to be a link (the recorder writes through it)
+        return folder / name if out_dir is not None else run.file(f"replays/{name}")
+
     res_rows = run.log("resample").read()
 
     def seed_for(index: int, success: bool) -> int:
@@ -99,13 +105,13 @@ def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
                     return int(r["seed"])
         return episode_seed(cfg.seed, "replay", index)
 
-    jobs = [(grid.params(chosen["index"]), seed_for(chosen["index"], True), folder / "chosen.html")]
+    jobs = [(grid.params(chosen["index"]), seed_for(chosen["index"], True), target("chosen.html"))]
     labels = [
         "chosen" + (f" ({chosen['successes']}/{chosen['n']} re-sampled)" if chosen["n"] else "")
     ]
     mean, _ = learner.estimate()
     for k, i in enumerate(bad, 1):
-        jobs.append((grid.params(i), seed_for(i, False), folder / f"bad-{k}.html"))
+        jobs.append((grid.params(i), seed_for(i, False), target(f"bad-{k}.html")))
         labels.append(f"bad point {k} (estimate {100 * mean[i]:.0f} %)")
     results = record_episodes(spec, jobs)
     files, what = [], []
@@ -117,7 +123,8 @@ def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
     if len(files) > 1:
         files.append(_rel(run, write_compare(run, folder, files, what)))
         what.append(COMPARE_WHAT)
-    run.set_stage("replays", status="done", files=files, what=what)
+    if out_dir is None:  # replay RUN_DIR --out DIR only reads the run (it holds no lock)
+        run.set_stage("replays", status="done", files=files, what=what)
     return files
 
 
@@ -141,10 +148,12 @@ def write_compare(run, folder: Path, files: list[str], what: list[str]) -> Path:
     """``compare.html`` in ``folder``: the replays ``files`` (with labels ``what``) in a grid."""
     entries = []
     for f, w in zip(files, what):
-        path = Path(f) if Path(f).is_absolute() else run.path / f
+        path = Path(f) if Path(f).is_absolute() else run.file(f)
         if path.name != "compare.html":
             entries.append((path.name if path.parent == folder else str(path), w))
     out = Path(folder) / "compare.html"
+    if Path(folder).resolve().is_relative_to(run.path.resolve()):
+        out = run.file(os.path.relpath(out.resolve(), run.path.resolve()))  # not through a link
     atomic_write_text(out, replay_page.compare_page(entries, f"Replays of {run.path.name}"))
     return out
 
@@ -162,7 +171,7 @@ def compare_run(run, cfg) -> Path:
     if not pairs:
         raise ReplayUnavailable("the run has no replays to compare")
     files, what = [f for f, _ in pairs], [w for _, w in pairs]
-    folder = (run.path / files[0]).parent
+    folder = run.file(files[0]).parent  # run.json's files are checked inside the run
     out = write_compare(run, folder, files, what)
     run.set_stage(
         "replays",

@@ -19,22 +19,39 @@ so it is either the old or the new version, never half of one.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import fcntl
+import gzip
 import hashlib
 import json
 import math
 import os
 import sys
+import zlib
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import yaml
 
 from pih_drake.config import ConfigError, load_yaml, short_repr
 from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
 from pih_drake.params import PARAM_NAMES
+from pih_drake.safe_files import (
+    UnsafeFile,
+    check_regular,
+    inside,
+    naming,
+    open_append,
+    open_lock,
+    open_new,
+    open_read,
+    open_rewrite,
+)
 from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
+from pih_drake.study.rows import RowRules
+from pih_drake.study.run_meta import KIND_STAGES, check_meta, logs_of_other_kinds
 
 
 class RunDirError(RuntimeError):
@@ -66,11 +83,16 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically: temporary file, fsync, rename, fsync folder."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with naming(path), open_new(tmp) as f:  # O_EXCL | O_NOFOLLOW: never through a link
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):  # a full disk leaves no half-written temporary
+            os.unlink(tmp)
+        raise
     _fsync_dir(path.parent)
 
 
@@ -134,8 +156,13 @@ def row_problem(row: Any) -> str | None:
     return None
 
 
-#: Largest decompressed size of an archived (``.jsonl.gz``) log: a run directory is data.
-MAX_ARCHIVED_LOG_BYTES = 1 << 30
+#: Largest size of a sample log, as it is on disk or decompressed (``.jsonl.gz``): the
+#: paper's naive map (241 500 episodes) is about 155 MB; a run directory is data.
+MAX_LOG_BYTES = 256 << 20
+#: Longest line of a sample log (a row is under 1 kB).
+MAX_LINE_BYTES = 1 << 16
+#: Largest run.json (a few kB: sessions and stages).
+MAX_META_BYTES = 1 << 20
 
 
 class SampleLog:
@@ -144,18 +171,27 @@ class SampleLog:
     An archived run (committed or mailed) may hold the log gzip-compressed instead,
     ``<stage>.jsonl.gz``: it reads the same, and refuses to be written (gunzip it first).
 
+    Reading is streamed, row by row, under limits (:data:`MAX_LOG_BYTES` on disk and
+    decompressed, :data:`MAX_LINE_BYTES` a line), through :mod:`pih_drake.safe_files` (no
+    link followed, a regular file only).
+
     Args:
         path: the ``.jsonl`` file (created on the first append).
+        rules: the run's row checks (:class:`pih_drake.study.rows.RowRules`); without them
+            only the fields every row has are checked.
     """
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, rules: RowRules | None = None):
         self.path = Path(path)
         self.gz = self.path.with_name(self.path.name + ".gz")
+        self.rules = rules
+        #: The stated limit of this log's size, on disk and decompressed.
+        self.max_bytes = MAX_LOG_BYTES
 
     @property
     def archived(self) -> bool:
         """Only the compressed ``.jsonl.gz`` exists."""
-        return not self.path.exists() and self.gz.is_file()
+        return not os.path.lexists(self.path) and os.path.lexists(self.gz)
 
     @property
     def name(self) -> str:
@@ -168,84 +204,113 @@ class SampleLog:
                 f"{self.gz}: the log is compressed (an archived run); gunzip it to continue the run"
             )
 
-    def _bytes(self) -> bytes:
-        if not self.archived:
-            return self.path.read_bytes()
-        import gzip
-
-        with gzip.open(self.gz, "rb") as f:
+    def _lines(self) -> Iterator[tuple[bytes, int]]:
+        """(line, byte offset after it) of the log, streamed; a gzip member inflated bit by
+        bit and refused past :attr:`max_bytes` before more is read."""
+        where = self.gz if self.archived else self.path
+        with open_read(where) as raw:
+            size = os.fstat(raw.fileno()).st_size
+            if size > self.max_bytes:
+                raise RunDirError(
+                    f"{where}: {size} bytes, more than the {self.max_bytes} a sample log may have"
+                )
+            f: BinaryIO = gzip.GzipFile(fileobj=raw, mode="rb") if self.archived else raw
+            pos = 0
             try:
-                data = f.read(MAX_ARCHIVED_LOG_BYTES + 1)
-            except (OSError, EOFError) as e:
-                raise RunDirError(f"{self.gz}: not a readable gzip file ({e})") from None
-        if len(data) > MAX_ARCHIVED_LOG_BYTES:
-            raise RunDirError(
-                f"{self.gz}: decompresses to more than {MAX_ARCHIVED_LOG_BYTES} bytes"
+                while True:
+                    line = f.readline(MAX_LINE_BYTES + 1)
+                    if not line:
+                        return
+                    pos += len(line)
+                    if pos > self.max_bytes:
+                        raise RunDirError(
+                            f"{where}: decompresses to more than the {self.max_bytes} bytes"
+                            " a sample log may have"
+                        )
+                    if len(line) > MAX_LINE_BYTES:
+                        raise RunDirError(
+                            f"{where}: a line longer than {MAX_LINE_BYTES} bytes (not a sample log)"
+                        )
+                    yield line, pos
+            except (OSError, EOFError, zlib.error) as e:
+                if not self.archived:
+                    raise
+                why = getattr(e, "strerror", None) or str(e) or type(e).__name__
+                raise RunDirError(f"{self.gz}: not a readable gzip file ({why})") from None
+
+    def rows(self, repair: bool = False) -> Iterator[dict]:
+        """The complete rows, one at a time (see :meth:`read`)."""
+        if not os.path.lexists(self.path) and not os.path.lexists(self.gz):
+            return
+        where = self.gz if self.archived else self.path
+        good_end = last_end = 0
+        n = 0
+        lines = self._lines()
+        for line, end in lines:
+            last_end = end
+            if not line.endswith(b"\n"):  # no newline: a torn write, the last line
+                break
+            try:
+                row = json.loads(line.decode("utf-8"))
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                after = next(lines, None)
+                if after is not None and after[0].endswith(b"\n"):
+                    raise RunDirError(
+                        f"{where}: line {n + 1} is not valid JSON (file edited?)"
+                    ) from None
+                last_end = after[1] if after is not None else end
+                break
+            n += 1
+            problem = self.rules.problem(row, n) if self.rules is not None else row_problem(row)
+            if problem is not None:
+                raise RunDirError(f"{where}: line {n}: {problem}")
+            good_end = end
+            yield row
+        if repair and last_end > good_end and not self.archived:
+            print(
+                f"note: {self.path}: cut off a torn last line ({last_end - good_end} bytes,"
+                " a write the process was killed in)",
+                file=sys.stderr,
             )
-        return data
+            self.truncate_bytes(good_end)
 
     def read(self, repair: bool = False) -> list[dict]:
         """All complete rows. A torn last line is ignored (and cut off if ``repair``).
 
         Raises:
-            RunDirError: a line other than the last does not parse (the file was edited), or
-                a row has a wrong type or value (:func:`row_problem`); names the line.
+            RunDirError: a line other than the last does not parse (the file was edited), a
+                row has a wrong field, a foreign identity or a key logged before
+                (:class:`pih_drake.study.rows.RowRules`), or the log is over a limit; one
+                line naming the file and line.
         """
-        if not self.path.exists() and not self.archived:
-            return []
-        data = self._bytes()
-        rows: list[dict] = []
-        good_end = 0
-        pos = 0
-        while pos < len(data):
-            nl = data.find(b"\n", pos)
-            if nl < 0:  # no newline: torn write
-                break
-            line = data[pos:nl]
-            try:
-                row = json.loads(line.decode("utf-8"))
-            except (UnicodeDecodeError, json.JSONDecodeError):
-                if data.find(b"\n", nl + 1) >= 0:
-                    raise RunDirError(
-                        f"{self.path}: line {len(rows) + 1} is not valid JSON (file edited?)"
-                    ) from None
-                break
-            problem = row_problem(row)
-            if problem is not None:
-                raise RunDirError(f"{self.path}: line {len(rows) + 1}: {problem}")
-            rows.append(row)
-            pos = nl + 1
-            good_end = pos
-        if repair and good_end < len(data) and not self.archived:
-            print(
-                f"note: {self.path}: cut off a torn last line ({len(data) - good_end} bytes,"
-                " a write the process was killed in)",
-                file=sys.stderr,
-            )
-            self.truncate_bytes(good_end)
-        return rows
+        if self.rules is not None:
+            self.rules.restart()
+        return list(self.rows(repair=repair))
 
     def truncate_bytes(self, size: int) -> None:
         self._writable()
-        with open(self.path, "r+b") as f:
+        with naming(self.path), open_rewrite(self.path) as f:
             f.truncate(size)
             f.flush()
             os.fsync(f.fileno())
 
+    def _text(self, rows: list[dict]) -> str:
+        stamp = self.rules.stamp if self.rules is not None else (lambda r: r)
+        return "".join(json.dumps(_json_safe(stamp(r)), separators=(",", ":")) + "\n" for r in rows)
+
     def rewrite(self, rows: list[dict]) -> None:
         """Replace the log by ``rows`` atomically (used to drop an incomplete batch)."""
         self._writable()
-        text = "".join(json.dumps(_json_safe(r), separators=(",", ":")) + "\n" for r in rows)
-        atomic_write_text(self.path, text)
+        atomic_write_text(self.path, self._text(rows))
 
     def append(self, rows: list[dict]) -> None:
         """Append ``rows`` in one write and fsync them before returning."""
         if not rows:
             return
         self._writable()
-        text = "".join(json.dumps(_json_safe(r), separators=(",", ":")) + "\n" for r in rows)
-        new = not self.path.exists()
-        with open(self.path, "ab") as f:
+        text = self._text(rows)
+        new = not os.path.lexists(self.path)
+        with naming(self.path), open_append(self.path) as f:
             f.write(text.encode())
             f.flush()
             os.fsync(f.fileno())
@@ -290,6 +355,23 @@ def _utcnow() -> str:
     return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
+def _check_entries(path: Path) -> None:
+    """Refuse a run directory holding a link, or anything but regular files and folders.
+
+    Checked when a run is opened, so that a planted link or FIFO stops the command before
+    it does any work (the opens check again: :mod:`pih_drake.safe_files`).
+    """
+    with os.scandir(path) as entries:
+        for entry in entries:
+            if entry.is_symlink():
+                raise UnsafeFile(
+                    f"{Path(entry.path)}: is a symbolic link; a run directory's files must be"
+                    " regular files"
+                )
+            if not (entry.is_file(follow_symlinks=False) or entry.is_dir(follow_symlinks=False)):
+                check_regular(Path(entry.path))  # says what it is
+
+
 class RunDir:
     """A run directory (see the module docstring for its files)."""
 
@@ -297,8 +379,11 @@ class RunDir:
     META = "run.json"
     LOCK = ".lock"
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, cfg: StudyConfig | None = None):
         self.path = Path(path)
+        #: The run's config: with it every log row is checked against the run
+        #: (:class:`pih_drake.study.rows.RowRules`); :meth:`open` and :meth:`create` set it.
+        self.cfg = cfg
         #: Index of the session this process runs on the directory (``start_session``).
         self.current_session: int | None = None
 
@@ -334,7 +419,7 @@ class RunDir:
         """Create the folder and write the resolved config and run.json (atomically)."""
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        run = cls(path)
+        run = cls(path, cfg)
         run.lock()
         header = f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
         atomic_write_text(path / cls.CONFIG, header + yaml.safe_dump(dump(cfg), sort_keys=False))
@@ -351,39 +436,68 @@ class RunDir:
         return run
 
     @classmethod
-    def open(cls, path: str | Path) -> tuple[RunDir, StudyConfig]:
-        """Open an existing run directory and type-check its resolved config.
+    def open(cls, path: str | Path, accept_unverified: bool = False) -> tuple[RunDir, StudyConfig]:
+        """Open an existing run directory, checking it as data from anyone.
+
+        run.json is typed (:func:`pih_drake.study.run_meta.check_meta`, ``kind`` against the
+        logs present), config.yaml against run.json's ``config_sha256`` (a run without it is
+        refused unless ``accept_unverified``), and every row of the plain logs against the
+        run (:class:`pih_drake.study.rows.RowRules`): a bad run is refused here, before a
+        command writes anything.
 
         Raises:
-            ConfigError: no such run directory, or its config.yaml is invalid.
+            ConfigError: no such run directory, an invalid config.yaml or run.json, a link
+                or non-regular file, an unverifiable config; RunDirError: a bad log row.
         """
         p = Path(path)
-        if not (p / cls.CONFIG).is_file() or not (p / cls.META).is_file():
+        if (
+            not p.is_dir()
+            or not os.path.lexists(p / cls.CONFIG)
+            or not os.path.lexists(p / cls.META)
+        ):
             raise ConfigError(
                 f"{p} is not a pih_drake run directory (no {cls.CONFIG} and {cls.META})"
             )
+        run = cls(p)
+        _check_entries(p)
+        meta = run.read_meta()
         data = load_yaml(p / cls.CONFIG)
         if not isinstance(data, dict):
             raise ConfigError(
                 f"{p / cls.CONFIG}: the run's resolved config is empty or not a mapping"
             )
-        if isinstance(data, dict) and isinstance(data.get("learner"), dict):
+        if isinstance(data.get("learner"), dict):
             # runs resolved before the option existed learned with the paper's fixed bandwidth
             data["learner"].setdefault("bandwidth_selection", "fixed")
-        if isinstance(data, dict) and isinstance(data.get("resample"), dict):
+        if isinstance(data.get("resample"), dict):
             # and re-sampled the paper's fixed way
             data["resample"].setdefault("mode", "fixed")
         cfg = config_from_data(data, where=str(p / cls.CONFIG))
-        run = cls(p)
+        if meta.get("config_sha256") is None and not accept_unverified:
+            raise ConfigError(
+                f"{p / cls.META}: no config_sha256, so {cls.CONFIG} cannot be checked against the"
+                " config the run started with; --accept-unverified reads it anyway (a run"
+                " written before the hash existed)"
+            )
         run.check_config(cfg)
-        for log in sorted(p.glob("*.jsonl")):  # a bad row stops here, before anything is written
-            SampleLog(log).read()
+        foreign = logs_of_other_kinds(meta["kind"], sorted(os.listdir(p)))
+        if foreign:
+            raise ConfigError(
+                f"{p / cls.META}: kind is {meta['kind']}, but the run holds {foreign[0]}"
+                f" (a log a {meta['kind']} run does not write)"
+            )
+        run.cfg = cfg
+        for stage in KIND_STAGES[meta["kind"]]:  # a bad row stops here, before anything is written
+            log = run.log(stage)
+            if os.path.lexists(log.path):
+                log.read()
         return run, cfg
 
     def check_config(self, cfg: StudyConfig) -> None:
         """Refuse a config.yaml edited since the run started (run.json's ``config_sha256``).
 
-        Runs written before the hash existed are not checked. A field that a later version
+        A run written before the hash existed is not checked (:meth:`open` reads it only
+        with ``accept_unverified``). A field that a later version
         added, absent from the run's stored identity and null in the config now (an option that
         is off), is no change: runs keep working across upgrades.
 
@@ -424,7 +538,7 @@ class RunDir:
         key = str(self.path.resolve())
         if key in _LOCKS:
             return
-        fd = os.open(self.path / self.LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = open_lock(self.path / self.LOCK)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -434,8 +548,9 @@ class RunDir:
                 f"{self.path} is being written by another process (pid {holder});"
                 " wait for it to end, or stop it first"
             ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        with naming(self.path / self.LOCK):
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         _LOCKS[key] = fd
 
     def unlock(self) -> None:
@@ -453,18 +568,18 @@ class RunDir:
         """
         p = self.path / self.META
         try:
-            meta = json.loads(p.read_bytes().decode("utf-8"))
+            with open_read(p) as f:
+                raw = f.read(MAX_META_BYTES + 1)
+            if len(raw) > MAX_META_BYTES:
+                raise ConfigError(f"{p}: more than the {MAX_META_BYTES} bytes a run.json may have")
+            meta = json.loads(raw.decode("utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
             reason = e.strerror if isinstance(e, OSError) else "not valid JSON (truncated?)"
             raise ConfigError(f"{p}: {reason}") from None
-        ok = (
-            isinstance(meta, dict)
-            and isinstance(meta.get("kind"), str)
-            and isinstance(meta.get("sessions"), list)
-            and isinstance(meta.get("stages"), dict)
-        )
-        if not ok:
-            raise ConfigError(f"{p}: not a pih_drake run.json (kind, sessions, stages missing)")
+        check_meta(meta, p)
+        replays = meta["stages"].get("replays", {})
+        for k, name in enumerate(replays.get("files", ())):
+            inside(self.path, name, f"{p}: stages.replays.files[{k}]")
         return meta
 
     def write_meta(self, meta: dict) -> None:
@@ -511,7 +626,11 @@ class RunDir:
 
     # --- files ---------------------------------------------------------------------------
     def log(self, stage: str) -> SampleLog:
-        return SampleLog(self.path / f"{stage}.jsonl")
+        """A stage's sample log; its rows checked against the run when :attr:`cfg` is known."""
+        rules = None
+        if self.cfg is not None:
+            rules = RowRules(stage, self.cfg, self.read_meta().get("config_sha256"))
+        return SampleLog(self.path / f"{stage}.jsonl", rules)
 
     def checkpoint_path(self, stage: str) -> Path:
         return self.path / f"{stage}.ckpt"
@@ -532,7 +651,7 @@ class RunDir:
         learner (the log is the truth, the checkpoint a shortcut).
         """
         p = self.checkpoint_path(stage)
-        if not p.exists():
+        if not check_regular(p):
             return None
         try:
             state = state_from_file(p)
@@ -552,4 +671,10 @@ class RunDir:
         return {**progress, "learner": learner}
 
     def file(self, name: str) -> Path:
-        return self.path / name
+        """The path of run file ``name``, checked inside the run directory and not a link.
+
+        Raises:
+            UnsafeFile: ``name`` leads outside, or the file is a symbolic link (a write
+                through it would land elsewhere).
+        """
+        return inside(self.path, name)

@@ -1,0 +1,188 @@
+"""Files of a run directory opened as untrusted data: inside the folder, no link, regular.
+
+A run directory is something a user receives (from a colleague, a cluster, a download), so
+a name it holds (run.json's replay ``files``) or a file in it (``learn.jsonl`` as a symbolic
+link to ``/dev/zero`` or to a file elsewhere, a ``.lock`` that is a folder) must never make
+a command read or write outside it. The rules, applied by :class:`pih_drake.study.rundir.
+RunDir` and :class:`~pih_drake.study.rundir.SampleLog`:
+
+- a name is relative, has no ``..`` and no component that is a symbolic link, and resolves
+  inside the run directory (:func:`inside`);
+- a file is opened with ``O_NOFOLLOW`` (reading and writing) and refused unless ``fstat``
+  says it is a regular file (:func:`open_read`, :func:`open_append`, :func:`open_lock`); a
+  temporary file for an atomic replace is created with ``O_EXCL | O_NOFOLLOW``
+  (:func:`open_new`).
+
+Each refusal is one line naming the path (:class:`UnsafeFile`, a :class:`ConfigError`:
+exit code 2, nothing written).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import stat
+from collections.abc import Iterator
+from pathlib import Path
+from typing import BinaryIO
+
+from pih_drake.config import ConfigError, short_repr
+
+
+class UnsafeFile(ConfigError):
+    """A run directory names a path outside itself, or holds a link or a non-regular file."""
+
+
+#: Flags of every open of a run-directory file: never through a link, never blocking on a
+#: FIFO, never inherited by a worker process.
+_BASE = os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+
+
+def _kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISLNK(mode):
+        return "a symbolic link"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def _refuse(path: Path, what: str) -> UnsafeFile:
+    return UnsafeFile(f"{path}: {what}; a run directory's files must be regular files")
+
+
+def _open(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open`` with :data:`_BASE`; a link or a non-regular file is an :class:`UnsafeFile`."""
+    path = Path(path)
+    try:
+        fd = os.open(path, flags | _BASE, mode)
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise _refuse(path, "is a symbolic link") from None
+        if e.errno == errno.EISDIR:
+            raise _refuse(path, "is a folder") from None
+        raise
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _refuse(path, f"is {_kind(st.st_mode)}")
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+@contextlib.contextmanager
+def naming(path: Path) -> Iterator[None]:
+    """Give an ``OSError`` raised inside (a ``write`` on a full disk has no file name) the
+    path it concerns, so that its one-line message names it."""
+    try:
+        yield
+    except OSError as e:
+        if e.filename is None and e.errno is not None:
+            raise OSError(e.errno, e.strerror or os.strerror(e.errno), str(path)) from None
+        raise
+
+
+def open_read(path: Path) -> BinaryIO:
+    """A run-directory file opened for reading (binary), refused if a link or not regular."""
+    return os.fdopen(_open(path, os.O_RDONLY), "rb")
+
+
+def open_append(path: Path) -> BinaryIO:
+    """A log opened for appending (created if missing), refused if a link or not regular."""
+    return os.fdopen(_open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT), "ab")
+
+
+def open_rewrite(path: Path) -> BinaryIO:
+    """An existing log opened for reading and writing (``truncate``), no link followed."""
+    return os.fdopen(_open(path, os.O_RDWR), "r+b")
+
+
+def open_lock(path: Path) -> int:
+    """The ``.lock`` file descriptor (read-write, created if missing), no link followed."""
+    return _open(path, os.O_RDWR | os.O_CREAT)
+
+
+def open_new(path: Path) -> BinaryIO:
+    """A new file (a temporary one of an atomic write): ``O_EXCL``, so never a link's target."""
+    path = Path(path)
+    try:
+        if path.is_symlink() or path.is_file():
+            path.unlink()  # left by a killed writer with the same pid, or planted: never followed
+    except OSError:
+        pass
+    return os.fdopen(_open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL), "wb")
+
+
+def check_regular(path: Path) -> bool:
+    """Whether ``path`` exists; refused if it is a link or not a regular file (``lstat``).
+
+    For the files read through other libraries' openers (YAML, npz), checked just before.
+    """
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False
+    if not stat.S_ISREG(st.st_mode):
+        raise _refuse(Path(path), f"is {_kind(st.st_mode)}")
+    return True
+
+
+def inside(root: Path, name: str | os.PathLike, field: str = "") -> Path:
+    """``root / name``, checked to stay inside ``root`` and not to be or pass a link.
+
+    Args:
+        root: the run directory.
+        name: a relative path a run directory names (run.json's replay ``files``, a log).
+        field: what named it, for the message (``run.json: stages.replays.files[0]``).
+
+    Raises:
+        UnsafeFile: ``name`` is absolute, has ``..``, is or passes through a symbolic link
+            or a file, or resolves outside ``root``.
+    """
+    label = f"{field}: " if field else ""
+    text = os.fspath(name)
+    rel = Path(text)
+    if not text or "\x00" in text or rel.is_absolute() or ".." in rel.parts:
+        raise UnsafeFile(
+            f"{label}{short_repr(text)} is not a path inside the run directory {root}"
+            " (absolute, empty or with ..)"
+        )
+    here = Path(root)
+    for part in rel.parts[:-1]:
+        here = here / part
+        try:
+            st = os.lstat(here)
+        except FileNotFoundError:
+            break
+        if not stat.S_ISDIR(st.st_mode):
+            raise UnsafeFile(
+                f"{label}{here} is {_kind(st.st_mode)}, not a folder of the run directory"
+            )
+    out = Path(root) / rel
+    if out.is_symlink():
+        raise _refuse(out, "is a symbolic link")
+    if not out.resolve().is_relative_to(Path(root).resolve()):
+        raise UnsafeFile(f"{label}{short_repr(text)} leads outside the run directory {root}")
+    return out
+
+
+__all__ = [
+    "UnsafeFile",
+    "check_regular",
+    "inside",
+    "naming",
+    "open_append",
+    "open_lock",
+    "open_new",
+    "open_read",
+    "open_rewrite",
+]
