@@ -9,10 +9,14 @@ import shutil
 import subprocess
 
 import pytest
-from test_study_resume import INLINE, _study
+import test_study_reliability
+from test_study_resume import INLINE
+from test_study_untrusted import _err
 
 from pih_drake.study.__main__ import main
 from pih_drake.study.rundir import RunDir
+
+finished_run = test_study_reliability.finished_run  # the small finished learn run (a fixture)
 
 
 def _mount(*args) -> str | None:
@@ -39,23 +43,6 @@ def mounts():
         subprocess.run(["umount", "-l", str(target)], check=False)
 
 
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("fs")
-    run = tmp / "run"
-    assert (
-        main(["learn", "--config", str(_study(tmp, iterations=24)), "--out", str(run), *INLINE])
-        == 0
-    )
-    return run
-
-
-def _err(capsys, argv):
-    capsys.readouterr()
-    code = main(argv)
-    return code, capsys.readouterr().err.strip().splitlines()
-
-
 def _the_error(err):
     """The one error line (other lines may be the run directory and notes)."""
     assert not any("Traceback" in line for line in err), err
@@ -64,9 +51,11 @@ def _the_error(err):
     return errors[0]
 
 
-def test_a_read_only_run_directory_is_one_line_naming_the_path(finished, tmp_path, mounts, capsys):
+def test_a_read_only_run_directory_is_one_line_naming_the_path(
+    finished_run, tmp_path, mounts, capsys
+):
     src = tmp_path / "src"
-    shutil.copytree(finished, src)
+    shutil.copytree(finished_run, src)
     ro = tmp_path / "ro"
     ro.mkdir()
     mounts("--bind", src, target=ro)
@@ -85,13 +74,13 @@ def test_a_read_only_run_directory_is_one_line_naming_the_path(finished, tmp_pat
 
 
 def test_a_full_disk_during_learning_is_exit_1_and_the_run_resumes(
-    finished, tmp_path, mounts, capsys
+    finished_run, tmp_path, mounts, capsys
 ):
     disk = tmp_path / "disk"
     disk.mkdir()
     mounts("-t", "tmpfs", "-o", "size=8m", "tmpfs", target=disk)
     run = disk / "run"
-    shutil.copytree(finished, run)
+    shutil.copytree(finished_run, run)
     with open(disk / "filler", "wb", buffering=0) as f:  # leave about 8 kB: a few batches' rows
         try:
             while True:
