@@ -11,7 +11,7 @@ import pytest
 from test_study_resume import INLINE, ROOT, _study
 
 from pih_drake.study.__main__ import main
-from pih_drake.study.rundir import RunDirError
+from pih_drake.study.rundir import RunDir, RunDirError
 
 
 @pytest.fixture(scope="module")
@@ -336,3 +336,16 @@ def test_a_corrupt_archive_is_one_line(run, capsys, damage):
     (run / "learn.jsonl.gz").write_bytes(damage(data))
     code, err = _err(capsys, ["report", str(run)])
     _one_line(code, err, "learn.jsonl.gz: not a readable gzip file")
+
+
+def test_a_resume_refused_while_replaying_the_log_leaves_the_run_as_it_was(run, capsys):
+    rows = _rows(run / "learn.jsonl")
+    cfg = RunDir.open(run)[1]
+    rows[5]["index"] = (rows[5]["index"] + 1) % 648  # a valid row the learner did not ask for
+    rows[5].update(cfg.grid.build().params(rows[5]["index"]).as_dict())
+    _write_rows(run / "learn.jsonl", rows)
+    (run / "learn.ckpt").unlink()
+    before = _files(run)
+    code, err = _err(capsys, ["learn", "--resume", str(run), "--iterations", "40", *INLINE])
+    assert code == 2 and "other points than logged" in err[-1], err
+    assert _files(run) == before  # run.json (no new session) and config.yaml as they were

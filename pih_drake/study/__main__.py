@@ -305,6 +305,37 @@ def _run_stage(args, argv, kind: str, body) -> int:
 
 
 def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
+    if new:
+        return _run_stage_body(args, argv, kind, body, path, cfg, new)
+    from pih_drake.study.rundir import RunDir
+
+    kept = _keep_meta(RunDir(path))
+    try:
+        return _run_stage_body(args, argv, kind, body, path, cfg, new)
+    except (ConfigError, RunDirError):  # a refused resume leaves the run as it was
+        _restore_meta(RunDir(path), kept)
+        raise
+
+
+def _keep_meta(run) -> dict[str, bytes]:
+    """The bytes of run.json and config.yaml, to put back when a resume is refused."""
+    from pih_drake.safe_files import open_read
+
+    kept = {}
+    for name in (run.META, run.CONFIG):
+        with open_read(run.file(name)) as f:
+            kept[name] = f.read()
+    return kept
+
+
+def _restore_meta(run, kept: dict[str, bytes]) -> None:
+    from pih_drake.study.rundir import atomic_write_bytes
+
+    for name, data in kept.items():
+        atomic_write_bytes(run.file(name), data)
+
+
+def _run_stage_body(args, argv, kind, body, path, cfg, new) -> int:
     from pih_drake.study.executors import ExecutorError, make_executor
     from pih_drake.study.rundir import RunDir
 
