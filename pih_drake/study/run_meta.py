@@ -113,16 +113,27 @@ def check_meta(meta: Any, where: Path) -> RunMeta:
         raise ConfigError(f"{where}: {e}") from None
 
 
+def log_stages(kind: str) -> tuple[str, ...]:
+    """The stages of a ``kind`` run that keep a sample log (``<stage>.jsonl``)."""
+    return tuple(s for s in KIND_STAGES[kind] if s not in ("replays", "report"))
+
+
 def logs_of_other_kinds(kind: str, names: list[str]) -> list[str]:
     """The log files among ``names`` (file names in the run) that a ``kind`` run cannot have."""
-    stages = {s for stages in KIND_STAGES.values() for s in stages} - {"replays", "report"}
-    out = []
-    for name in names:
-        stage = name.split(".")[0]
-        if (name.endswith(".jsonl") or name.endswith(".jsonl.gz")) and stage in stages:
-            if stage not in KIND_STAGES[kind]:
-                out.append(name)
-    return out
+    stages = {s for k in KIND_STAGES for s in log_stages(k)} - set(log_stages(kind))
+    return [
+        name
+        for name in names
+        if name.endswith((".jsonl", ".jsonl.gz")) and name.split(".")[0] in stages
+    ]
 
 
-__all__ = ["KIND_STAGES", "RunMeta", "Session", "StageInfo", "check_meta", "logs_of_other_kinds"]
+__all__ = [
+    "KIND_STAGES",
+    "RunMeta",
+    "Session",
+    "StageInfo",
+    "check_meta",
+    "log_stages",
+    "logs_of_other_kinds",
+]

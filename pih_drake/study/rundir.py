@@ -51,7 +51,7 @@ from pih_drake.safe_files import (
 )
 from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
 from pih_drake.study.rows import RowRules
-from pih_drake.study.run_meta import KIND_STAGES, check_meta, logs_of_other_kinds
+from pih_drake.study.run_meta import check_meta, log_stages, logs_of_other_kinds
 
 
 class RunDirError(RuntimeError):
@@ -487,7 +487,7 @@ class RunDir:
                 f" (a log a {meta['kind']} run does not write)"
             )
         run.cfg = cfg
-        for stage in KIND_STAGES[meta["kind"]]:  # a bad row stops here, before anything is written
+        for stage in log_stages(meta["kind"]):  # a bad row stops here, before anything is written
             log = run.log(stage)
             if os.path.lexists(log.path):
                 log.read()
