@@ -422,7 +422,9 @@ def test_negative_clearance_is_a_one_line_error(tmp_path):
 
 
 def test_bad_feeder_and_contact_values_name_the_field(tmp_path):
-    with pytest.raises(ConfigError, match=r"feeder\.spring_stiffness_N_m must be > 0"):
+    with pytest.raises(
+        ConfigError, match=r"feeder\.spring_stiffness_N_m must be in \(0, 1e\+07\], got -5"
+    ):
         load_scenario(_write(tmp_path, "feeder: {spring_stiffness_N_m: -5}\n"))
     with pytest.raises(ConfigError, match=r"contact\.fitting: mu_dynamic must be <= mu_static"):
         load_scenario(_write(tmp_path, "contact: {fitting: {mu_static: 0.2, mu_dynamic: 0.4}}\n"))
