@@ -79,6 +79,19 @@ def reference_map(rows: list[dict], grid: ParameterGrid) -> tuple[np.ndarray, np
     return k, n
 
 
+def map_counts(run: Path, grid: ParameterGrid) -> tuple[np.ndarray, np.ndarray]:
+    """(successes, episodes) per grid index of a naive run: from its sample log, or, when the
+    log is not kept (docs/runs/paper-map keeps only its 64 kB per-point table), from
+    ``naive.csv``, which holds the same counts."""
+    log = SampleLog(run / "naive.jsonl")
+    if log.path.exists() or log.archived:
+        return reference_map(read_log(run, "naive"), grid)
+    k, n = np.zeros(len(grid), int), np.zeros(len(grid), int)
+    for r in read_csv(run / "naive.csv"):
+        n[int(r["index"])], k[int(r["index"])] = int(r["n"]), int(r["successes"])
+    return k, n
+
+
 def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray, mapped_phis=()) -> list[dict]:
     """Table 1 of one study: its candidates with re-sampled and reference success.
 
@@ -222,16 +235,15 @@ def main(argv: list[str] | None = None) -> int:
     from pih_drake.study.plots import plot_slices
 
     grid = read_grid(args.map)
-    naive = read_log(args.map, "naive")
-    k, n = reference_map(naive, grid)
+    k, n = map_counts(args.map, grid)
     mapped = np.flatnonzero(n)
     print(f"# The paper's section 6.1 on the Drake cell\n\n## Reference map ({args.map.name})\n")
     print(
-        f"{len(naive)} naive episodes over {len(mapped)} grid points, "
+        f"{int(n.sum())} naive episodes over {len(mapped)} grid points, "
         f"{int(n[mapped].min()) if len(mapped) else 0}-{int(n.max())} per point"
     )
     mean = np.where(n > 0, k / np.maximum(n, 1), np.nan)
-    summary: dict = {"map": {"episodes": len(naive), "points": int(len(mapped))}}
+    summary: dict = {"map": {"episodes": int(n.sum()), "points": int(len(mapped))}}
     phis = grid.points[:, grid.names.index("phi_deg")]
     for phi in sorted({float(phis[i]) for i in mapped}):
         on = mapped[phis[mapped] == phi]
@@ -252,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     # Table 1's reference: the map, plus naive runs of the candidates off its slices
     kt, nt = k.copy(), n.copy()
     for run in args.extra:
-        ke, ne = reference_map(read_log(run, "naive"), grid)
+        ke, ne = map_counts(run, grid)
         kt, nt = kt + ke, nt + ne
         print(f"- {run.name}: {int(ne.sum())} naive episodes at {int(np.sum(ne > 0))} more points")
     studies = {

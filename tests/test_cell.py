@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
-from benchmarks.cell_tracking import ArmTracking
+from investigations.cell_tracking import ArmTracking
 from pih_drake.cell.diagram import (
     add_cell,
     build_cell,

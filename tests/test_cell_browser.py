@@ -38,7 +38,7 @@ _COUNT_MESHES = """(parts) => {
 def write_snapshot_html(out: Path) -> Path:
     """Run the documented script in a fresh process (a cell per process)."""
     root = Path(__file__).resolve().parent.parent
-    cmd = [sys.executable, str(root / "docs" / "make_cell_snapshot.py"), str(Path(out).resolve())]
+    cmd = [sys.executable, str(root / "tools" / "make_cell_snapshot.py"), str(Path(out).resolve())]
     env = {**os.environ, "PYTHONPATH": str(root)}
     subprocess.run(cmd, check=True, capture_output=True, timeout=120, cwd=root, env=env)
     return out

@@ -1,9 +1,9 @@
-"""benchmarks/contact_quadrature.py: the exact and one-point elastic force of a polygon."""
+"""investigations/contact_quadrature.py: the exact and one-point elastic force of a polygon."""
 
 import numpy as np
 import pytest
 
-from benchmarks.contact_quadrature import polygon_forces
+from investigations.contact_quadrature import polygon_forces
 
 SQUARE = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
 

@@ -387,7 +387,7 @@ def test_a_killed_session_ends_at_its_last_log_row_and_is_labelled_killed(tmp_pa
 
 def test_the_bad_input_table_in_docs_is_what_the_commands_say():
     done = subprocess.run(
-        [sys.executable, str(ROOT / "docs" / "make_bad_input_table.py"), "--check"],
+        [sys.executable, str(ROOT / "tools" / "make_bad_input_table.py"), "--check"],
         env=_env(),
         cwd=ROOT,
         capture_output=True,

@@ -1,6 +1,6 @@
 """UR5 joint PD tracking and static stiffness of the cell (no contact).
 
-    python benchmarks/cell_tracking.py
+    python investigations/cell_tracking.py
 
 Tracking: joint sinusoids about a pose 80 mm in front of the bore (wrist up to ~45 deg/s) fed
 to ``ur5.desired_state`` by a TrajectorySource; prints the TCP position/orientation error

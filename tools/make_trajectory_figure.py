@@ -1,6 +1,6 @@
 """Draw docs/trajectory.png: the three movements for a few parameter sets.
 
-Run from the repository root: ``python docs/make_trajectory_figure.py``.
+Run from the repository root: ``python tools/make_trajectory_figure.py``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pih_drake.cell.scenario import load_scenario  # noqa: E402
 from pih_drake.params import ActionParams  # noqa: E402
 from pih_drake.trajectory.movements import MotionTiming, leading_rim_point, plan_insertion  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "trajectory.png"
+OUT = Path(__file__).resolve().parents[1] / "docs" / "trajectory.png"
 SETS = [
     ActionParams(1.2, 12.0, 0.0),
     ActionParams(-3.0, 25.0, 33.75),

@@ -4,7 +4,7 @@ Standalone (no UR5): the pipe hangs on a stiff PD-driven chain (x, y, z slides a
 hinge at the rotation point), the fitting slides upward on a prismatic spring. It runs the
 credibility cases of issue 4 for a set of contact parameters and prints one line per case.
 
-    python benchmarks/calibrate_contact.py [--dt 0.002] [--E 1e8] ...
+    python investigations/calibrate_contact.py [--dt 0.002] [--E 1e8] ...
 """
 
 from __future__ import annotations

@@ -7,8 +7,8 @@ fitting on its slide, at fixed times after the first contact. Instrumentation on
 episode is the simulator's own (``EpisodeRunner.run``); the script reads the per-step
 monitor's state after each step.
 
-    python -m benchmarks.step_trace                      # the chosen set, a seed 4 ms loses
-    python -m benchmarks.step_trace --params -0.882 27.27 0 --seed 900000014 \
+    python -m investigations.step_trace                      # the chosen set, a seed 4 ms loses
+    python -m investigations.step_trace --params -0.882 27.27 0 --seed 900000014 \
         --steps 0.001,0.002,0.003,0.004
 
 Results are printed only (a few episodes, seconds each).

@@ -3,7 +3,7 @@
 Builds one EpisodeRunner with the contact section of the default scenario overridden from the
 command line, runs the cases and prints one line per episode plus a summary.
 
-    python benchmarks/calibrate_cell.py --E 1e12 --margin 1e-4 --seeds 20
+    python investigations/calibrate_cell.py --E 1e12 --margin 1e-4 --seeds 20
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ theta = 19.09 deg, phi = 0, seed 3891107939: jammed) in Drake, opens the replay 
 headless Chromium (Debian's /usr/bin/chromium through Playwright), pauses the animation at
 ``--time`` seconds and saves a screenshot.
 
-Run from the repository root: ``python docs/make_replay_figure.py [--time 0.9] [--out FILE]``.
+Run from the repository root: ``python tools/make_replay_figure.py [--time 0.9] [--out FILE]``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Write the joint-space numbers of docs/trajectory.md (the block between its markers).
 
-Run from the repository root: ``python docs/make_trajectory_numbers.py`` (about 10 s: every
+Run from the repository root: ``python tools/make_trajectory_numbers.py`` (about 10 s: every
 point of the paper grid is solved for each arm). ``--check`` exits 1 if the block is stale.
 """
 
@@ -18,7 +18,7 @@ from pih_drake.params import ActionParams, ParameterGrid
 from pih_drake.robot.export import build_export, to_urscript
 from pih_drake.trajectory.movements import joint_path, plan_insertion
 
-DOC = Path(__file__).resolve().parent / "trajectory.md"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "trajectory.md"
 BEGIN, END = "<!-- joint-numbers:begin -->", "<!-- joint-numbers:end -->"
 EXAMPLE = ActionParams(1.2, 12.0, 0.0)
 

@@ -1,6 +1,6 @@
 """Write a self-contained Meshcat page of the cell (the picture in docs/cell.md).
 
-    python docs/make_cell_snapshot.py docs/cell.html
+    python tools/make_cell_snapshot.py docs/cell.html
 
 The pipe is 30 mm in front of the bore, coaxial with it. ``tests/test_cell_browser.py`` runs
 this script and renders the page in headless Chromium.

@@ -1,7 +1,7 @@
 """Run every bad input of the table in docs/study.md and write what the commands answer.
 
-    PYTHONPATH=. python docs/make_bad_input_table.py          # rewrite the table
-    PYTHONPATH=. python docs/make_bad_input_table.py --check  # exit 1 if it is out of date
+    PYTHONPATH=. python tools/make_bad_input_table.py          # rewrite the table
+    PYTHONPATH=. python tools/make_bad_input_table.py --check  # exit 1 if it is out of date
 
 Each case runs ``python -m pih_drake.study``'s ``main`` in a scratch folder (a small
 surrogate learn run is made once and copied for the cases that damage a run directory); the

@@ -1,6 +1,6 @@
 """Success of the default cell: straight insertion over many seeds, and a coarse grid scan.
 
-    nice python benchmarks/scan_success.py [--straight 200] [--seeds 20]
+    nice python investigations/scan_success.py [--straight 200] [--seeds 20]
         [--every 4] [--phi 0 11.25] [--csv docs/scan.csv] [--png docs/scan.png]
 
 ``--seeds 0``: the straight insertion only (the scan's files are not written).

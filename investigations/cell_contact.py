@@ -1,6 +1,6 @@
 """Cost and behaviour of the cell in free motion and in a straight pipe-into-bore push.
 
-    python benchmarks/cell_contact.py
+    python investigations/cell_contact.py
 
 Builds the default cell once (add_cell + a joint-space TrajectorySource, fed one time step
 ahead), then for each case resets the context and simulates a straight push along the bore

@@ -1,6 +1,6 @@
 """How well the discrete hydroelastic contact sees the overlap: one quadrature point per polygon.
 
-    nice python -m benchmarks.contact_quadrature [--random 50] [--chosen 10]
+    nice python -m investigations.contact_quadrature [--random 50] [--chosen 10]
 
 Drake's discrete hydroelastic contact (``DiscreteUpdateManager``) makes one contact constraint
 per contact-surface polygon from the pressure at its centroid: gap ``phi0 = -p(centroid) / g``
