@@ -110,31 +110,79 @@ def test_replay_caption_names_the_episode_with_its_outcome_and_diagnostics(recor
     assert not page.errors
 
 
+#: Records every line the page's player writes into ``#pih-phase`` (once per animation frame:
+#: "movement: t = T s, speed Sx" and " (paused)" / " (end, looping)" when not playing), so a
+#: test reads the player's own (time, time scale) pairs instead of sampling them between frames.
+#: ``restart`` marks the line of the frame in which the player starts a new loop: it is written
+#: with the time before the restart and the old time scale (the player sets the scale of the
+#: new loop on its next frame), so the checks leave it out.
+WATCH_PHASE = """() => {
+    window.pihSeen = [];
+    new MutationObserver((records) => {
+        for (const r of records) for (const n of r.addedNodes)
+            window.pihSeen.push([n.textContent, window.pihReplay.loops]);
+    }).observe(document.getElementById("pih-phase"), {childList: true});
+    window.pihEntries = (from) => window.pihSeen.map(([s, loops], i) => {
+        const m = s.match(/^(?:(.*): )?t = ([0-9.]+) s, speed ([0-9.]+)x(.*)$/);
+        const restart = i > 0 && loops !== window.pihSeen[i - 1][1];
+        return m && {phase: m[1] || "", t: +m[2], speed: +m[3], state: m[4], restart};
+    }).slice(from || 0).filter((e) => e);
+}"""
+
+
+def _seen(page, test: str, timeout_ms: float = 60_000) -> dict:
+    """Wait until the player writes a line after this call that satisfies ``test`` (a JS
+    expression in ``e``: phase, t, speed, state); return that line."""
+    mark = page.evaluate("() => window.pihSeen.length")
+    pick = f"() => window.pihEntries({mark}).find((e) => {test}) || null"
+    page.wait_for_function(pick, timeout=timeout_ms)
+    return page.evaluate(pick)
+
+
+def _phase_at(cfg: dict, t: float) -> str:
+    """The movement the page's ``phases`` ([name, start, end], seconds) put at time t."""
+    return next((name for name, _, end in cfg["phases"] if t < end), cfg["phases"][-1][0])
+
+
 def test_replay_plays_the_contact_phase_slowed_and_loops(recorded, page):
     page.goto(recorded["files"][0].as_uri())
     page.wait_for_function(READY)
     cfg = page.evaluate("() => window.pihReplay")
     assert cfg["slow"] == replay_page.SLOW_SCALE and cfg["loop"] is True
-    assert 0.3 < cfg["slowFrom"] < 0.8  # just before the planned first touch
-    # the approach at real speed, the contact phase slowed
-    two_frames = "new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
-    scale = page.evaluate(
-        "async () => { const a = window.viewer.animator; a.pause(); a.seek(0.02); a.play();"
-        f" await {two_frames}; return a.mixer.timeScale; }}"
-    )
-    assert scale == 1.0
-    page.evaluate(f"() => window.viewer.animator.seek({cfg['slowFrom'] + 0.02})")
-    page.wait_for_function(f"() => window.viewer.animator.mixer.timeScale === {cfg['slow']}")
-    phase = page.inner_text("#pih-phase")
-    assert phase.startswith(("approach", "rotation")) and "0.10x" in phase
+    slow_from = cfg["slowFrom"]
+    assert 0.3 < slow_from < 0.8  # just before the planned first touch
+    page.evaluate(WATCH_PHASE)
+    playing = "e.state === '' && !e.restart"
+    # the approach at real speed: the player seen at a time before slowFrom, playing
+    page.evaluate("() => window.viewer.animator.seek(0.02)")
+    early = _seen(page, f"{playing} && e.t < {slow_from - 0.01}")
+    assert early["speed"] == 1.0
+    # the contact phase slowed, with the movement named
+    page.evaluate(f"() => window.viewer.animator.seek({slow_from + 0.02})")
+    late = _seen(page, f"{playing} && e.t >= {slow_from + 0.01}")
+    assert late["speed"] == cfg["slow"]
+    assert _phase_at(cfg, slow_from) in ("approach", "rotation")
+    # (the line rounds t to 1 ms, so next to a boundary either movement is right)
+    assert late["phase"] in {_phase_at(cfg, late["t"] + d) for d in (-1e-3, 1e-3)}
     # at the end it holds the last frame, then plays again from the start
     page.evaluate("() => window.viewer.animator.seek(window.viewer.animator.duration - 0.002)")
-    page.wait_for_function("() => window.pihReplay.loops >= 1", timeout=15000)
-    t = page.evaluate(
-        "() => window.viewer.animator.playing"
-        " && window.viewer.animator.actions.reduce((m, a) => Math.max(m, a.time), 0)"
+    held = _seen(page, "e.state === ' (end, looping)'")
+    assert held["t"] == pytest.approx(
+        page.evaluate("() => window.viewer.animator.duration"), abs=1e-3
     )
-    assert t is not False and t < cfg["slowFrom"] + 0.5
+    _seen(page, f"{playing} && e.t < {slow_from} && e.speed === 1")
+    assert page.evaluate("() => window.pihReplay.loops") >= 1
+    # and on every frame it played, the time scale was the one of its segment
+    entries = page.evaluate("() => window.pihEntries()")
+    wrong = [
+        e
+        for e in entries
+        if e["state"] == ""
+        and not e["restart"]
+        and abs(e["t"] - slow_from) > 1e-3  # the line rounds t to 1 ms
+        and e["speed"] != (1.0 if e["t"] < slow_from else cfg["slow"])
+    ]
+    assert len(entries) >= 3 and wrong == []
     assert not page.errors
 
 
