@@ -49,3 +49,114 @@ def test_no_committed_text_file_holds_a_path_of_this_machine():
         if pattern.search(p.read_text(errors="replace")):
             found.append(name)
     assert found == []
+
+
+# Commands the pages name: a module run with ``python -m``, a script run with ``python path``,
+# a dotted ``pih_drake.x`` name, and the study and robot command lines, which must parse.
+COMMAND_DOCS = [*DOCS, ROOT / "investigations" / "README.md"]
+#: ``python -m`` modules from outside the repository that the pages name.
+OUTSIDE_MODULES = {"pytest", "venv", "pip", "timeit"}
+
+
+def _repository_modules() -> set[str]:
+    files = subprocess.run(
+        ["git", "ls-files", "*.py"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    mods = {f[:-3].replace("/", ".") for f in files}
+    return mods | {m.removesuffix(".__init__") for m in mods}
+
+
+def _commands(text: str) -> list[str]:
+    """The command lines of a page: code blocks' lines and inline code spans."""
+    blocks = re.findall(r"```[a-z]*\n(.*?)```", text, flags=re.S)
+    lines = [ln for b in blocks for ln in b.replace("\\\n", " ").splitlines()]
+    prose = re.sub(r"```.*?```", "", text, flags=re.S)
+    return lines + re.findall(r"`([^`\n]+)`", prose.replace("\n", " "))
+
+
+def _cli_lines(module: str) -> list[tuple[str, str]]:
+    """(page, arguments) of every concrete ``python -m MODULE ...`` line (no placeholder such
+    as RUN_DIR, N or ..., no shell substitution)."""
+    out = []
+    for md in COMMAND_DOCS:
+        for line in _commands(md.read_text()):
+            for m in re.finditer(rf"-m {re.escape(module)}(?![\w.])([^#|&;`]*)", line):
+                args = m.group(1).strip()
+                words = args.split()
+                if "$" in args or any(re.fullmatch(r"[A-Z][A-Z_]*|\.\.\.?|\[.*", w) for w in words):
+                    continue
+                out.append((str(md.relative_to(ROOT)), args))
+    return out
+
+
+def test_every_python_m_names_a_module_of_the_repository():
+    mods = _repository_modules()
+    bad = []
+    for md in COMMAND_DOCS:
+        for line in _commands(md.read_text()):
+            for m in re.findall(r"python3? -m ([A-Za-z_][\w.]*)", line):
+                if m not in mods and m not in OUTSIDE_MODULES:
+                    bad.append((str(md.relative_to(ROOT)), m))
+    assert bad == []
+
+
+def test_every_python_script_the_pages_run_is_committed():
+    bad = []
+    for md in COMMAND_DOCS:
+        for line in _commands(md.read_text()):
+            for p in re.findall(r"python3? ((?:[\w.-]+/)*[\w-]+\.py)\b", line):
+                if not (ROOT / p).is_file():
+                    bad.append((str(md.relative_to(ROOT)), p))
+    assert bad == []
+
+
+def test_every_dotted_pih_drake_name_starts_with_a_module():
+    """``pih_drake.cell_models`` (a module before the layout moved) would fail here."""
+    mods = _repository_modules()
+    bad = []
+    for md in COMMAND_DOCS:
+        for name in set(re.findall(r"\bpih_drake(?:\.\w+)+", md.read_text())):
+            if ".".join(name.split(".")[:2]) not in mods:
+                bad.append((str(md.relative_to(ROOT)), name))
+    assert bad == []
+
+
+def _parses(parser, args: str) -> str | None:
+    """None if ``args`` parse, else what argparse said."""
+    import contextlib
+    import io
+    import shlex
+
+    words = shlex.split(args)
+    if len(words) == 1:  # a subcommand named in prose (``... robot run``): it must exist
+        words.append("--help")
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            parser.parse_args(words)
+    except SystemExit as e:
+        return None if e.code == 0 else err.getvalue().strip().splitlines()[-1]
+    return None
+
+
+def test_the_documented_study_and_robot_command_lines_parse():
+    import argparse
+
+    from pih_drake.robot.__main__ import build_parser as robot_parser
+    from pih_drake.robot.export import add_arguments
+    from pih_drake.study.__main__ import build_parser as study_parser
+
+    export = argparse.ArgumentParser()
+    add_arguments(export)
+    parsers = {
+        "pih_drake.study": study_parser(),
+        "pih_drake.robot": robot_parser(),
+        "pih_drake.robot.export": export,
+    }
+    seen, bad = 0, []
+    for module, parser in parsers.items():
+        for page, args in _cli_lines(module):
+            seen += 1
+            if args and (why := _parses(parser, args)) is not None:
+                bad.append((page, module, args, why))
+    assert seen > 20 and bad == []
