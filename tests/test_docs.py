@@ -9,7 +9,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", ROOT / "BENCHMARKS.md", *sorted((ROOT / "docs").rglob("*.md"))]
+DOCS = [
+    ROOT / "README.md",
+    ROOT / "BENCHMARKS.md",
+    ROOT / "investigations" / "README.md",
+    *sorted((ROOT / "docs").rglob("*.md")),
+]
 #: [text](target) and ![alt](target); the target ends at whitespace or ")".
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 
@@ -53,7 +58,6 @@ def test_no_committed_text_file_holds_a_path_of_this_machine():
 
 # Commands the pages name: a module run with ``python -m``, a script run with ``python path``,
 # a dotted ``pih_drake.x`` name, and the study and robot command lines, which must parse.
-COMMAND_DOCS = [*DOCS, ROOT / "investigations" / "README.md"]
 #: ``python -m`` modules from outside the repository that the pages name.
 OUTSIDE_MODULES = {"pytest", "venv", "pip", "timeit"}
 
@@ -78,7 +82,7 @@ def _cli_lines(module: str) -> list[tuple[str, str]]:
     """(page, arguments) of every concrete ``python -m MODULE ...`` line (no placeholder such
     as RUN_DIR, N or ..., no shell substitution)."""
     out = []
-    for md in COMMAND_DOCS:
+    for md in DOCS:
         for line in _commands(md.read_text()):
             for m in re.finditer(rf"-m {re.escape(module)}(?![\w.])([^#|&;`]*)", line):
                 args = m.group(1).strip()
@@ -92,7 +96,7 @@ def _cli_lines(module: str) -> list[tuple[str, str]]:
 def test_every_python_m_names_a_module_of_the_repository():
     mods = _repository_modules()
     bad = []
-    for md in COMMAND_DOCS:
+    for md in DOCS:
         for line in _commands(md.read_text()):
             for m in re.findall(r"python3? -m ([A-Za-z_][\w.]*)", line):
                 if m not in mods and m not in OUTSIDE_MODULES:
@@ -102,7 +106,7 @@ def test_every_python_m_names_a_module_of_the_repository():
 
 def test_every_python_script_the_pages_run_is_committed():
     bad = []
-    for md in COMMAND_DOCS:
+    for md in DOCS:
         for line in _commands(md.read_text()):
             for p in re.findall(r"python3? ((?:[\w.-]+/)*[\w-]+\.py)\b", line):
                 if not (ROOT / p).is_file():
@@ -114,7 +118,7 @@ def test_every_dotted_pih_drake_name_starts_with_a_module():
     """``pih_drake.cell_models`` (a module before the layout moved) would fail here."""
     mods = _repository_modules()
     bad = []
-    for md in COMMAND_DOCS:
+    for md in DOCS:
         for name in set(re.findall(r"\bpih_drake(?:\.\w+)+", md.read_text())):
             if ".".join(name.split(".")[:2]) not in mods:
                 bad.append((str(md.relative_to(ROOT)), name))
