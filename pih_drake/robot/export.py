@@ -45,6 +45,8 @@ from pih_drake.cell.kinematics import (
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
 from pih_drake.config import ConfigError, load_yaml, to_dict
 from pih_drake.params import ActionParams, ParameterError
+from pih_drake.robot.motion import joint_accel_max
+from pih_drake.robot.validate import validate_export_data
 from pih_drake.trajectory.movements import (
     InsertionPath,
     MotionTiming,
@@ -309,6 +311,7 @@ def to_json_data(ex: InsertionExport) -> dict:
             "ik_branch": int(jp.branch),
             "ik_branch_name": BRANCH_NAMES[jp.branch],
             "max_joint_speed_rad_s": jp.qd_max.tolist(),
+            "max_joint_accel_rad_s2": joint_accel_max(jp.q, ex.rate_hz).tolist(),
         },
         "safety": {
             "start_tolerance_rad": ex.start_tolerance_rad,
@@ -629,6 +632,9 @@ def run(
         sc = load_scenario(args.scenario or scenario)
         tm = load_motion(args.motion)
         ex = build_export(params, sc, tm, rate_hz=args.rate)
+        validate_export_data(
+            to_json_data(ex), load_force_guard().limit_N
+        )  # the runner refuses what this would refuse
         out = args.out
         if args.format == "folder":
             out = out or folder or default_folder(params)

@@ -38,8 +38,10 @@ from pih_drake.robot.export import (
     MOVEJ_ACCEL,
     MOVEJ_SPEED,
     STOP_DECEL_RAD_S2,
+    load_force_guard,
     start_check,
 )
+from pih_drake.robot.validate import UnsafeExportError, validate_export_data
 
 #: The stream runs only with the speed slider (and any speed scaling) at 100%.
 MIN_SPEED_SCALING = 0.999
@@ -83,10 +85,11 @@ def load_export(folder: str | Path) -> LoadedExport:
         )
     try:
         d = json.loads(p.read_text())
-        if d.get("format") != FORMAT_NAME or d.get("version") != 2:
+        if not isinstance(d, dict) or d.get("format") != FORMAT_NAME or d.get("version") != 2:
             raise ExportFileError(
                 f"EXPORT_DIR: {p} is not a {FORMAT_NAME} version 2 file; export it again"
             )
+        validate_export_data(d, load_force_guard().limit_N)
         s, r = d["safety"], d["robot"]
         ex = LoadedExport(
             model=str(r["model"]),
@@ -107,6 +110,8 @@ def load_export(folder: str | Path) -> LoadedExport:
         )
     except ExportFileError:
         raise
+    except UnsafeExportError as e:
+        raise ExportFileError(f"EXPORT_DIR: {p}: refused, {e}") from None
     except (KeyError, TypeError, ValueError) as e:
         raise ExportFileError(
             f"EXPORT_DIR: {p} is not a valid export ({type(e).__name__}: {e})"

@@ -1,0 +1,139 @@
+"""Tampered exports are refused before anything moves: by the runner, its dry run, the exporter."""
+
+import json
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from pih_drake.params import ActionParams
+from pih_drake.robot.__main__ import main
+from pih_drake.robot.export import build_export, write_folder
+from pih_drake.robot.export import main as export_main
+from pih_drake.robot.validate import UnsafeExportError, validate_export_data
+
+
+@pytest.fixture(scope="module")
+def clean_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("clean")
+    write_folder(build_export(ActionParams(0.0, 10.0, 0.0)), folder)
+    return folder
+
+
+def _nan_joint(d):
+    d["joint_positions"][50][2] = float("nan")
+
+
+def _inf_joint(d):
+    d["joint_positions"][80][0] = float("inf")
+
+
+def _nan_start(d):
+    d["joint_positions"][0] = [float("nan")] * 6
+
+
+def _jump(d):
+    for row in d["joint_positions"][100:]:
+        row[0] += 1.0  # a 1 rad step at sample 100: 125 rad/s
+
+
+def _ten_times_faster(d):
+    n = len(d["times"])
+    for key in ("joint_positions", "tcp_pose_vectors", "tcp_poses", "pipe_poses_in_H"):
+        d[key] = d[key][::10]
+    d["times"] = d["times"][: len(d["joint_positions"])]
+    assert len(d["times"]) < n
+
+
+def _500_hz_on_cb3(d):
+    d["rate_hz"] = 500.0
+    d["times"] = [k / 500.0 for k in range(len(d["times"]))]
+
+
+def _set(key, value):
+    def tamper(d):
+        node = d
+        *path, last = key.split(".")
+        for part in path:
+            node = node[part]
+        node[last] = value
+
+    tamper.__name__ = f"{key}={value}"
+    return tamper
+
+
+CASES = [
+    (_nan_joint, r"joint_positions at sample 50, joint 3: nan"),
+    (_inf_joint, r"joint_positions at sample 80, joint 1: inf"),
+    (_nan_start, r"joint_positions at sample 0, joint 1: nan"),
+    (_jump, r"joint_positions at sample 100, joint 1: speed 125 rad/s exceeds 3.142"),
+    (
+        _ten_times_faster,
+        r"joint_positions at sample \d+, joint 4: speed \d\.\d+ rad/s exceeds 3.142",
+    ),
+    (_500_hz_on_cb3, r"rate_hz: the UR5 \(CB3\) controller runs at 125 Hz, got 500"),
+    (_set("safety.force_limit_N", float("nan")), r"safety.force_limit_N: must be in \(0, 150\]"),
+    (_set("safety.force_limit_N", 1e308), r"safety.force_limit_N: must be in \(0, 150\]"),
+    (_set("safety.servoj_gain", 1e9), r"safety.servoj_gain: must be in \[100, 2000\]"),
+    (_set("safety.payload_kg", float("nan")), r"safety.payload_kg: must be in \(0, 5\]"),
+    (_set("rate_hz", 0), r"rate_hz: must be in \(0, 10000\], got 0"),
+    (_set("safety.force_window_samples", 0), r"safety.force_window_samples: must be an integer"),
+    (_set("safety.hold_samples", -5), r"safety.hold_samples: must be an integer in \[13, 125\]"),
+    (_set("safety.servoj_lookahead_s", 0.0), r"safety.servoj_lookahead_s: must be in \[0.03"),
+    (_set("robot.series", "e-Series"), r"robot.series: the ur5 arm is 'CB3'"),
+]
+
+
+@pytest.mark.parametrize("tamper, message", CASES, ids=[c[0].__name__ for c in CASES])
+@pytest.mark.parametrize("dry", [False, True], ids=["run", "dry_run"])
+def test_a_tampered_export_is_refused_in_one_line_before_any_connection(
+    clean_dir, tmp_path, capsys, tamper, message, dry
+):
+    folder = tmp_path / "ex"
+    shutil.copytree(clean_dir, folder)
+    data = json.loads((folder / "insertion.json").read_text())
+    tamper(data)
+    (folder / "insertion.json").write_text(json.dumps(data))
+    connected = []
+    rc = main(
+        ["run", str(folder), "--host", "192.0.2.1"] + (["--dry-run"] if dry else []),
+        connect_fn=lambda *a: connected.append(a),
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and connected == []
+    assert len(err.strip().splitlines()) == 1, err
+    assert "refused" in err
+
+    assert re.search(message, err), err
+    assert not (folder / "run.csv").exists() and not (folder / "dry_run.csv").exists()
+
+
+def test_the_untampered_export_passes_and_its_data_is_what_the_exporter_checked(clean_dir):
+    data = json.loads((clean_dir / "insertion.json").read_text())
+    validate_export_data(data, 150.0)
+    data["safety"]["force_limit_N"] = 100.0  # lower than the study's: allowed
+    validate_export_data(data, 150.0)
+    with pytest.raises(UnsafeExportError, match="must be in"):
+        validate_export_data(data, force_limit_max_N=50.0)
+
+
+def test_a_scenario_with_an_infinite_pipe_mass_is_refused_by_the_exporter(tmp_path, capsys):
+    sc = tmp_path / "inf.yaml"
+    sc.write_text("pipe:\n  mass_kg: .inf\n")
+    out = tmp_path / "out"
+    rc = export_main(["--params", "0", "10", "0", "--scenario", str(sc), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("error: safety.payload_kg: must be in (0, 5], got inf"), err
+    assert not out.exists()
+
+
+def test_the_validator_names_the_sample_where_joints_and_poses_disagree(clean_dir):
+    data = json.loads((clean_dir / "insertion.json").read_text())
+    tcp = np.array(data["tcp_pose_vectors"])
+    tcp[120:, 2] += 1e-3  # the path edited 1 mm up from sample 120, the joints left as they were
+    data["tcp_pose_vectors"] = tcp.tolist()
+    with pytest.raises(
+        UnsafeExportError, match="sample 120: the arm's kinematics put the TCP 1 mm"
+    ):
+        validate_export_data(data, 150.0)
