@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pih_drake.cell.kinematics import fk, load_arm, pose_vector
+from pih_drake.cell.kinematics import fk, ik, load_arm, pose_vector
 from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ActionParams
 from pih_drake.robot.__main__ import main
@@ -17,6 +17,8 @@ from pih_drake.robot.export import build_export, write_folder
 from pih_drake.robot.stream import LOG_COLUMNS, StartCheckError, load_export, run_insertion
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The calls that move the arm.
+MOTIONS = {"move_j", "move_l", "servo_j"}
 
 
 class RecordedArm:
@@ -31,7 +33,7 @@ class RecordedArm:
         self.kin = load_arm(arm)
         self.q = np.array(q0, dtype=float)
         self.pending = None
-        self.tcp = np.eye(4)
+        self.tcp = load_scenario().X_FT  # the installation's TCP, set as docs/robot.md says
         self.wall_x_m, self.wall_N_m = wall_x_m, wall_N_m
         self.scaling = speed_scaling
         self.calls = []
@@ -52,6 +54,16 @@ class RecordedArm:
 
     def speed_scaling(self):
         return self.scaling
+
+    def protective_stopped(self):
+        return False
+
+    def inverse_kinematics(self, pose, qnear):
+        self.calls.append(("inverse_kinematics", list(pose), list(qnear)))
+        return np.array(qnear, dtype=float)  # nominal kinematics: the plan's joints
+
+    def move_l(self, pose, speed, accel):
+        self.calls.append(("move_l", list(pose), speed, accel))
 
     def set_tcp(self, pose):
         from pih_drake.cell.kinematics import pose_from_vector
@@ -110,16 +122,23 @@ def test_runner_refuses_a_robot_not_at_the_start_and_sends_nothing(export_dirs, 
     ex = load_export(export_dirs["ur5"])
     q = ex.q[0] + np.radians([0, 0, 6.0, 0, 0, 0])
     arm = RecordedArm("ur5", q)
-    with pytest.raises(StartCheckError, match="joint 3 is 6.00 deg from the path's start"):
+    with pytest.raises(StartCheckError, match="the TCP is .* mm and 6.00 deg from the path's"):
         run_insertion(arm, ex, tmp_path / "log.csv")
+    # A whole turn of the base: the same TCP pose, but the movej would turn it round.
     arm = RecordedArm("ur5", ex.q[0] - np.radians([360.0, 0, 0, 0, 0, 0]))
     with pytest.raises(StartCheckError, match=r"would turn 360.0 deg \(more than 180\)"):
         run_insertion(arm, ex, tmp_path / "log.csv")
-    assert arm.calls == [] and not (tmp_path / "log.csv").exists()
+    # Another IK branch: the TCP is at the start, the arm is not on the plan's branch.
+    Q, ok = ik(fk(ex.q[0], arm.kin), arm.kin)
+    other = next(b for b in range(8) if ok[b] and np.abs(Q[b] - ex.q[0]).max() > 0.5)
+    arm = RecordedArm("ur5", Q[other])
+    with pytest.raises(StartCheckError, match=r"start check: joint \d (is|would)"):
+        run_insertion(arm, ex, tmp_path / "log.csv")
+    assert not set(arm.names()) & MOTIONS and not (tmp_path / "log.csv").exists()
     arm = RecordedArm("ur5", ex.q[0], speed_scaling=0.5)
     with pytest.raises(StartCheckError, match="speed slider is at 50%"):
         run_insertion(arm, ex, tmp_path / "log.csv")
-    assert arm.calls == []
+    assert not set(arm.names()) & MOTIONS
 
 
 @pytest.mark.parametrize("arm_name", ["ur5", "ur5e"])
@@ -127,16 +146,17 @@ def test_runner_streams_every_sample_at_the_controller_rate_and_logs_it(
     export_dirs, tmp_path, arm_name
 ):
     ex = load_export(export_dirs[arm_name])
-    arm = RecordedArm(arm_name, ex.q[0] + np.radians(2.0))  # within the 5 deg tolerance
+    arm = RecordedArm(arm_name, ex.q[0] + np.radians(0.01))  # TCP within 1 mm, 1 deg
     res = run_insertion(arm, ex, tmp_path / "log.csv")
     assert res.reason == "done"
-    names = arm.names()
+    names = [n for n in arm.names() if n != "inverse_kinematics"]
     first = ["set_tcp", "set_payload", "move_j"] + (
         ["zero_ft_sensor"] if arm_name == "ur5e" else []
     )
     assert names[: len(first)] == first
-    np.testing.assert_allclose(arm.calls[2][1], ex.q[0])
-    assert arm.calls[2][2:] == (0.25, 0.5)  # slow
+    move = next(c for c in arm.calls if c[0] == "move_j")
+    np.testing.assert_allclose(move[1], ex.q[0])
+    assert move[2:] == (0.25, 0.5)  # slow
     servo = [c for c in arm.calls if c[0] == "servo_j"]
     assert len(servo) == len(ex.times) - 1 + ex.hold_samples
     np.testing.assert_allclose([c[1] for c in servo[: len(ex.times) - 1]], ex.q[1:])
@@ -160,7 +180,7 @@ def test_runner_stops_on_a_force_above_the_limit_and_writes_its_csv(export_dirs,
     res = run_insertion(arm, ex, tmp_path / "log.csv")
     assert res.reason == "force_limit" and res.max_force_N > 150.0
     names = arm.names()
-    assert names[-2:] == ["servo_stop", "stop_j"]
+    assert names[-3:] == ["servo_stop", "stop_j", "move_l"]  # stop, then retract along +z_H
     n_sent = names.count("servo_j")
     assert n_sent < len(ex.times) - 1
     with open(tmp_path / "log.csv") as f:
@@ -182,7 +202,7 @@ def test_cli_runs_an_export_through_the_stand_in_and_plots(export_dirs, capsys):
     arm = RecordedArm("ur5", ex.q[0])
     rc = main(
         ["run", str(export_dirs["ur5"]), "--host", "192.0.2.1"],
-        connect_fn=lambda host, rate, control: arm,
+        connect_fn=lambda host, rate, control, external: arm,
     )
     err = capsys.readouterr().err
     assert rc == 0, err

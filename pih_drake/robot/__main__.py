@@ -1,8 +1,14 @@
-"""``python -m pih_drake.robot run EXPORT_DIR --host IP [--dry-run]``: run an export over RTDE.
+"""``python -m pih_drake.robot run|retract|stops EXPORT_DIR ...``: run an export over RTDE.
 
-Exit codes: 0 done (or dry run done), 1 stopped by the force guard or a robot error,
-2 bad command line, export folder, or a robot not at the path's start (nothing moved),
-130 interrupted (Ctrl-C: the arm is stopped, the log of the cycles run is written).
+- ``run EXPORT_DIR --host IP [--dry-run] [--speed-scale S] [--air-offset-mm D]
+  [--force-limit N] [--no-retract] [--ik controller|nominal] [--external-control]``
+- ``retract EXPORT_DIR --host IP [--distance-mm D]``: move the TCP straight out along +z_H
+  (after a stop with the pipe in the bore, or when the start check says the pipe is near it).
+- ``stops EXPORT_DIR``: the stop distance table of the export (no robot needed).
+
+Exit codes: 0 done (or dry run done), 1 stopped by the force guard, a protective stop or a
+robot error, 2 bad command line, export folder, or a robot that may not start (nothing
+moved), 130 interrupted (Ctrl-C: the arm is stopped, the log of the cycles run is written).
 docs/robot.md is the step-by-step guide.
 """
 
@@ -13,7 +19,14 @@ import ipaddress
 import sys
 from pathlib import Path
 
-from pih_drake.robot.stream import ExportFileError, StartCheckError, load_export, run_insertion
+from pih_drake.robot.stream import (
+    ExportFileError,
+    RunOptions,
+    StartCheckError,
+    load_export,
+    retract,
+    run_insertion,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,62 +37,118 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", required=True, help="the controller's IP address")
     p.add_argument("--dry-run", action="store_true", help="check and log, but send no motion")
     p.add_argument("--log", type=Path, default=None, help="CSV log (default EXPORT_DIR/run.csv)")
+    p.add_argument("--speed-scale", type=float, default=1.0, metavar="S",
+                   help="0 < S <= 1: the path 1/S times slower (default 1)")  # fmt: skip
+    p.add_argument("--air-offset-mm", type=float, default=0.0, metavar="D",
+                   help="run the whole path D mm back along +z_H, in the air (default 0)")  # fmt: skip
+    p.add_argument("--force-limit", type=float, default=None, metavar="N",
+                   help="force guard limit, N (default and maximum: the study's)")  # fmt: skip
+    p.add_argument("--no-retract", action="store_true",
+                   help="after a force trip, stay where the arm stopped")  # fmt: skip
+    p.add_argument("--ik", choices=("controller", "nominal"), default="controller",
+                   help="joint targets from the controller's calibrated IK (default) or the "
+                   "file's nominal DH joints")  # fmt: skip
+    p.add_argument("--external-control", action="store_true",
+                   help="serve the control script to the External Control URCap node")  # fmt: skip
+    r = sub.add_parser("retract", help="move the TCP straight out along +z_H")
+    r.add_argument("export_dir", metavar="EXPORT_DIR", type=Path)
+    r.add_argument("--host", required=True, help="the controller's IP address")
+    r.add_argument("--distance-mm", type=float, default=None, metavar="D",
+                   help="how far (default: until the pipe is back at the approach stand-off)")  # fmt: skip
+    r.add_argument("--external-control", action="store_true")
+    s = sub.add_parser("stops", help="the stop distance table of an export")
+    s.add_argument("export_dir", metavar="EXPORT_DIR", type=Path)
     return ap
 
 
-def connect(host: str, rate_hz: float, control: bool):
+def connect(host: str, rate_hz: float, control: bool, external_control: bool = False):
     """The real controller (a separate function so that tests never reach it)."""
     from pih_drake.robot.rtde import URRTDE
 
-    return URRTDE(host, rate_hz, control=control)
+    return URRTDE(host, rate_hz, control=control, external_control=external_control)
+
+
+def _error(msg: str, code: int = 2) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return code
 
 
 def main(argv: list[str] | None = None, connect_fn=connect) -> int:
     args = build_parser().parse_args(argv)
     try:
-        ipaddress.ip_address(args.host)
-    except ValueError:
-        print(f"error: --host must be an IP address, got {args.host!r}", file=sys.stderr)
-        return 2
-    try:
         ex = load_export(args.export_dir)
     except ExportFileError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _error(str(e))
+    if args.command == "stops":
+        from pih_drake.robot.motion import stop_table_text
+
+        print(stop_table_text(ex.q, ex.rate_hz, ex.segments, ex.kin, ex.X_FP))
+        return 0
+    try:
+        ipaddress.ip_address(args.host)
+    except ValueError:
+        return _error(f"--host must be an IP address, got {args.host!r}")
+    from pih_drake.robot.rtde import RobotError
+
+    dry = args.command == "run" and args.dry_run
+    try:
+        robot = connect_fn(args.host, ex.rate_hz, not dry, args.external_control)
+    except RobotError as e:
+        return _error(str(e), 1)
+    try:
+        if args.command == "retract":
+            d = None if args.distance_mm is None else args.distance_mm * 1e-3
+            if d is not None and not 0.0 < d <= 0.1:
+                return _error(f"--distance-mm must be in (0, 100], got {args.distance_mm!r}")
+            moved = retract(robot, ex, d)
+            print(f"retracted {moved * 1e3:.1f} mm along +z_H", file=sys.stderr)
+            return 0
+        return _run(args, ex, robot)
+    except RobotError as e:
+        return _error(f"{e} (arm stopped)", 1)
+    finally:
+        robot.close()
+
+
+def _run(args, ex, robot) -> int:
     from pih_drake.robot.rtde import RobotError
 
     log = args.log or Path(args.export_dir) / ("dry_run.csv" if args.dry_run else "run.csv")
-    try:
-        robot = connect_fn(args.host, ex.rate_hz, not args.dry_run)
-    except RobotError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
+    opts = RunOptions(args.force_limit, args.speed_scale, args.air_offset_mm,
+                      not args.no_retract, args.ik)  # fmt: skip
     try:
         print(f"{ex.model} at {args.host}: {'dry run' if args.dry_run else 'RUN'}, "
-              f"{len(ex.times)} samples at {ex.rate_hz:g} Hz", file=sys.stderr)  # fmt: skip
-        res = run_insertion(robot, ex, log, dry_run=args.dry_run)
+              f"speed scale {opts.speed_scale:g}, air offset {opts.air_offset_mm:g} mm, "
+              f"IK {opts.ik}", file=sys.stderr)  # fmt: skip
+        res = run_insertion(robot, ex, log, dry_run=args.dry_run, options=opts)
     except StartCheckError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _error(str(e))
     except RobotError as e:
-        print(f"error: {e} (arm stopped; log {log})", file=sys.stderr)
-        return 1
+        return _error(f"{e} (arm stopped; log {log})", 1)
     except KeyboardInterrupt:
         print(f"interrupted: arm stopped; log {log}", file=sys.stderr)
         return 130
-    finally:
-        robot.close()
-    print(f"{res.reason}: max mean TCP force {res.max_force_N:.1f} N (limit "
-          f"{ex.force_limit_N:g} N), final TCP position {res.final_tcp_error_m * 1e3:.3f} mm "
-          f"from the plan; log {log}", file=sys.stderr)  # fmt: skip
+    limit = ex.force_limit_N if opts.force_limit_N is None else opts.force_limit_N
+    if res.ik == "controller":
+        print(f"controller IK: largest difference from the nominal joints "
+              f"{res.ik_max_diff_rad * 1e3:.3f} mrad", file=sys.stderr)  # fmt: skip
+    print(f"{res.reason}: max mean TCP force {res.max_force_N:.1f} N (limit {limit:g} N), "
+          f"final TCP position {res.final_tcp_error_m * 1e3:.3f} mm from the plan; stop "
+          f"deceleration {res.stop_decel_rad_s2:g} rad/s^2; log {log}", file=sys.stderr)  # fmt: skip
+    if res.stop_tcp_pose is not None:
+        print(f"stopped at TCP p{[round(float(v), 5) for v in res.stop_tcp_pose]} with a mean "
+              f"force of {res.stop_force_N:.1f} N; retracted {res.retracted_m * 1e3:.1f} mm "
+              "along +z_H" + ("" if res.retracted_m else
+                             " (not retracted: python -m pih_drake.robot retract)"),
+              file=sys.stderr)  # fmt: skip
     try:
         from pih_drake.robot.plots import plot_run
 
-        png = plot_run(log, log.with_suffix(".png"), ex.force_limit_N, f"{ex.model}: {res.reason}")
+        png = plot_run(log, log.with_suffix(".png"), limit, f"{ex.model}: {res.reason}")
         print(f"plot {png}", file=sys.stderr)
     except ImportError:
         print("(no plot: matplotlib is not installed)", file=sys.stderr)
-    return 1 if res.reason == "force_limit" else 0
+    return 0 if res.reason in ("done", "dry_run") else 1
 
 
 if __name__ == "__main__":

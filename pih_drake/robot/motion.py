@@ -7,7 +7,22 @@ program and the RTDE runner so that they compute the same numbers.
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
+
+from pih_drake.cell.kinematics import (
+    fk,
+    matrix_to_rotvec,
+    pose_error,
+    pose_from_vector,
+    rotvec_to_matrix,
+)
+from pih_drake.cell.scenario import Scenario
+from pih_drake.cell.transforms import inv_pose
+from pih_drake.config import ConfigError
+from pih_drake.trajectory.movements import MotionTiming
 
 
 def joint_accel_max(q: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -16,3 +31,210 @@ def joint_accel_max(q: np.ndarray, rate_hz: float) -> np.ndarray:
     if len(q) < 3:
         return np.zeros(6)
     return (np.abs(np.diff(q, 2, axis=0)) * rate_hz**2).max(axis=0)
+
+
+# --- run options: a first run in the air, a slower run ------------------------------------
+#: The speed scale accepted: 0 < s <= 1 (1 = the learned action's timing).
+SPEED_SCALE_MIN = 0.01
+#: The air offset accepted, mm (the whole path moved back along +z_H).
+AIR_OFFSET_MAX_MM = 200.0
+
+
+def check_run_options(speed_scale: float, air_offset_mm: float) -> None:
+    """Refuse a speed scale outside (0, 1] or an air offset outside [0, 200] mm (one line)."""
+    if not (math.isfinite(speed_scale) and SPEED_SCALE_MIN <= speed_scale <= 1.0):
+        raise ConfigError(
+            f"--speed-scale must be in [{SPEED_SCALE_MIN:g}, 1] (0 < s <= 1), got {speed_scale!r}"
+        )
+    if not (math.isfinite(air_offset_mm) and 0.0 <= air_offset_mm <= AIR_OFFSET_MAX_MM):
+        raise ConfigError(
+            f"--air-offset-mm must be in [0, {AIR_OFFSET_MAX_MM:g}], got {air_offset_mm!r}"
+        )
+
+
+def scaled_timing(timing: MotionTiming, speed_scale: float) -> MotionTiming:
+    """The same path ``1 / speed_scale`` times slower: speeds times s, accelerations times s^2.
+
+    Every profile of the plan is then ``x_s(t) = x(s t)`` exactly (a trapezoid or quintic
+    with limits (s v, s^2 a) over the same distance), so the pipe follows the same poses.
+    """
+    s = float(speed_scale)
+    return dataclasses.replace(
+        timing,
+        linear_speed_m_s=timing.linear_speed_m_s * s,
+        insertion_speed_m_s=timing.insertion_speed_m_s * s,
+        linear_accel_m_s2=timing.linear_accel_m_s2 * s * s,
+        angular_speed_deg_s=timing.angular_speed_deg_s * s,
+        angular_accel_deg_s2=timing.angular_accel_deg_s2 * s * s,
+    )
+
+
+def air_scenario(scenario: Scenario, air_offset_m: float) -> Scenario:
+    """The scenario with the hole moved ``air_offset_m`` along its own +z_H (towards the robot).
+
+    Planned in it, the whole path runs that far back from the fitting: the same motion, in
+    the air.
+    """
+    if air_offset_m == 0.0:
+        return scenario
+    from pih_drake.robot.calibrate import pose_of_matrix
+
+    X_WH = scenario.poses.X_WH.matrix().copy()
+    X_WH[:3, 3] += air_offset_m * X_WH[:3, 2]
+    return dataclasses.replace(
+        scenario, poses=dataclasses.replace(scenario.poses, X_WH=pose_of_matrix(X_WH))
+    )
+
+
+def offset_poses(X_BT: np.ndarray, X_BH: np.ndarray, air_offset_m: float) -> np.ndarray:
+    """TCP poses (N, 4, 4) moved ``air_offset_m`` along +z_H (in the base)."""
+    out = np.array(X_BT, dtype=float, copy=True)
+    out[:, :3, 3] += air_offset_m * np.asarray(X_BH)[:3, 2]
+    return out
+
+
+def retime_poses(times: np.ndarray, X: np.ndarray, speed_scale: float, rate_hz: float):
+    """``(times_s, X_s)``: poses (N, 4, 4) sampled at ``rate_hz`` along a path ``1/s`` slower.
+
+    The pose at new time t is the old path's at ``s t``, interpolated between its samples
+    (position linearly, rotation along the relative rotation vector): an error of order
+    a dt^2 / 8 (a few micrometres at 125 Hz for the planned accelerations). The last sample
+    is the end pose.
+    """
+    times = np.asarray(times, dtype=float)
+    if speed_scale == 1.0:
+        return times.copy(), np.array(X, dtype=float, copy=True)
+    n = int(math.ceil((times[-1] - times[0]) / speed_scale * rate_hz - 1e-9)) + 1
+    t_new = times[0] + np.arange(n) / rate_hz
+    t_old = np.minimum(times[0] + (t_new - times[0]) * speed_scale, times[-1])
+    k = np.clip(np.searchsorted(times, t_old, side="right") - 1, 0, len(times) - 2)
+    u = ((t_old - times[k]) / (times[k + 1] - times[k]))[:, None]
+    X = np.asarray(X, dtype=float)
+    out = np.zeros((n, 4, 4))
+    out[:, 3, 3] = 1.0
+    out[:, :3, 3] = (1 - u) * X[k, :3, 3] + u * X[k + 1, :3, 3]
+    R0 = X[k, :3, :3]
+    rel = matrix_to_rotvec(np.swapaxes(R0, -1, -2) @ X[k + 1, :3, :3])
+    out[:, :3, :3] = R0 @ rotvec_to_matrix(u * rel)
+    return t_new, out
+
+
+# --- stops --------------------------------------------------------------------------------
+#: The most the pipe end may travel after a stop is commanded (issue: "about 1 mm").
+STOP_TRAVEL_MAX_M = 0.001
+#: Floor and ceiling of the computed stop deceleration, rad/s^2 (the floor: URScript's usual
+#: stopj(4); the ceiling: what a UR joint can brake with the payload, a hard stop beyond it).
+STOP_DECEL_MIN = 4.0
+STOP_DECEL_MAX = 40.0
+
+
+def stop_travel_m(q: np.ndarray, rate_hz: float, decel: float, kin, X_FP: np.ndarray):
+    """(N,) how far the pipe end moves if a stop at ``decel`` (rad/s^2) starts at each sample.
+
+    stopj and servoStop brake the joints together, the leading (fastest) one at ``decel``:
+    the joints keep their direction in joint space and cover ``qd T / 2`` in
+    ``T = max|qd| / decel``. The pipe end's travel is taken through the arm's kinematics
+    (``kin``, pipe end ``X_FP`` in the flange), the largest distance from where the stop
+    began at four points along the way: during the rotation the wrist turns fast while the
+    pipe end barely moves, and a stop along the joints' tangent leaves that balance, so the
+    travel is far more than the pipe end's speed times T / 2.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.gradient(q, 1.0 / rate_hz, axis=0)
+    lead = np.abs(qd).max(axis=1)
+    dq = qd * (lead / (2.0 * decel))[:, None]  # the joint displacement of the whole stop
+    p0 = (fk(q, kin) @ X_FP)[:, :3, 3]
+    travel = np.zeros(len(q))
+    for f in (0.25, 0.5, 0.75, 1.0):
+        # A linear fall of speed covers 1 - (1 - u)^2 of the way at time fraction u.
+        p = (fk(q + (1 - (1 - f) ** 2) * dq, kin) @ X_FP)[:, :3, 3]
+        travel = np.maximum(travel, np.linalg.norm(p - p0, axis=1))
+    return travel
+
+
+def stop_decel(q: np.ndarray, rate_hz: float, kin, X_FP: np.ndarray) -> float:
+    """The joint deceleration (rad/s^2) that stops the pipe end within ``STOP_TRAVEL_MAX_M``
+    from any sample of the path, in whole rad/s^2, within [STOP_DECEL_MIN, STOP_DECEL_MAX]."""
+    for a in range(int(STOP_DECEL_MIN), int(STOP_DECEL_MAX) + 1):
+        if stop_travel_m(q, rate_hz, float(a), kin, X_FP).max() <= STOP_TRAVEL_MAX_M:
+            return float(a)
+    return STOP_DECEL_MAX
+
+
+def stop_table(q, rate_hz, segments, decels, kin, X_FP) -> list[dict]:
+    """Per movement: the largest joint speed and pipe-end speed, and the stop travel (m) at
+    each deceleration in ``decels`` (rad/s^2). ``segments``: ``[(name, t_start, t_end)]``."""
+    q = np.asarray(q, dtype=float)
+    t = np.arange(len(q)) / rate_hz
+    qd = np.abs(np.gradient(q, 1.0 / rate_hz, axis=0)).max(axis=1)
+    p = (fk(q, kin) @ X_FP)[:, :3, 3]
+    v = np.linalg.norm(np.gradient(p, 1.0 / rate_hz, axis=0), axis=1)
+    travel = {d: stop_travel_m(q, rate_hz, d, kin, X_FP) for d in decels}
+    rows = []
+    for name, a, b in segments:
+        m = (t >= a - 1e-12) & (t <= b + 1e-12)
+        row = {"movement": name, "joint_speed_rad_s": float(qd[m].max()),
+               "pipe_speed_m_s": float(v[m].max())}  # fmt: skip
+        row.update({f"travel_m_at_{d:g}": float(travel[d][m].max()) for d in decels})
+        rows.append(row)
+    return rows
+
+
+# --- the start check and the retract --------------------------------------------------------
+#: The start check: the actual TCP within these of the planned start (Cartesian, base frame).
+START_POSITION_TOL_M = 0.001
+START_ANGLE_TOL_DEG = 1.0
+#: ... and each joint within this of the plan's start (the same branch, no turn).
+START_JOINT_TOL_DEG = 2.0
+#: Retract speed and acceleration along +z_H (m/s, m/s^2): slow, in contact with the bore.
+RETRACT_SPEED_M_S = 0.005
+RETRACT_ACCEL_M_S2 = 0.1
+
+
+def rim_clearance_m(X_BT: np.ndarray, X_BH: np.ndarray, X_TP: np.ndarray, radius_m: float):
+    """How far the pipe's end-face rim is in front of the entry plane (z_H of its lowest point)."""
+    X_HP = inv_pose(X_BH) @ X_BT @ X_TP
+    axis_z = X_HP[..., 2, 2]
+    return X_HP[..., 2, 3] - radius_m * np.sqrt(np.clip(1.0 - axis_z**2, 0.0, 1.0))
+
+
+def retract_distance_m(rim_clearance: float, approach_distance_m: float) -> float:
+    """Distance along +z_H that brings the rim back to the approach stand-off (and 5 mm more)."""
+    return max(approach_distance_m - rim_clearance, 0.0) + 0.005
+
+
+def retract_pose(tcp_pose, X_BH: np.ndarray, distance_m: float) -> np.ndarray:
+    """UR pose vector of the TCP moved ``distance_m`` straight out along +z_H."""
+    p = np.array(tcp_pose, dtype=float)
+    p[:3] += distance_m * np.asarray(X_BH)[:3, 2]
+    return p
+
+
+def cartesian_start_problem(tcp_actual, tcp_start) -> str | None:
+    """Why the actual TCP pose (UR vector) is not at the planned start, or None."""
+    X_a, X_s = pose_from_vector(tcp_actual), pose_from_vector(tcp_start)
+    dp, dr = pose_error(X_a, X_s)
+    if dp > START_POSITION_TOL_M or math.degrees(dr) > START_ANGLE_TOL_DEG:
+        return (
+            f"the TCP is {dp * 1e3:.2f} mm and {math.degrees(dr):.2f} deg from the path's start "
+            f"(tolerance {START_POSITION_TOL_M * 1e3:g} mm, {START_ANGLE_TOL_DEG:g} deg, base "
+            f"frame); jog the TCP to the start pose p{np.round(tcp_start, 5).tolist()}"
+        )
+    return None
+
+
+def stop_table_text(q, rate_hz, segments, kin, X_FP) -> str:
+    """The stop distance table (markdown) at stopj(4) and at the computed deceleration."""
+    a = stop_decel(q, rate_hz, kin, X_FP)
+    decels = sorted({STOP_DECEL_MIN, 20.0, a})
+    rows = stop_table(q, rate_hz, segments, decels, kin, X_FP)
+    head = ["movement", "max joint speed (rad/s)", "max pipe-end speed (mm/s)"]
+    head += [f"travel at {d:g} rad/s^2 (mm)" for d in decels]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [r["movement"], f"{r['joint_speed_rad_s']:.2f}", f"{r['pipe_speed_m_s'] * 1e3:.1f}"]
+        cells += [f"{r[f'travel_m_at_{d:g}'] * 1e3:.2f}" for d in decels]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append(f"stop deceleration used: {a:g} rad/s^2 (pipe end within "
+                 f"{STOP_TRAVEL_MAX_M * 1e3:g} mm of where the stop began)")  # fmt: skip
+    return "\n".join(lines)

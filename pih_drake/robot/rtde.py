@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: The External Control URCap's default port for serving the control script.
+EXT_UR_CAP_PORT = 50002
+
 
 class RobotError(RuntimeError):
     """The controller refused a command or the connection failed (one line)."""
@@ -24,22 +27,38 @@ class URRTDE:
         rate_hz: the RTDE frequency (125 on CB3, 500 on e-Series).
         control: open the control interface too (it uploads ur-rtde's control script, which
             takes the robot over from the teach pendant's program).
+        external_control: the control script is served to the External Control URCap's
+            program node instead of being uploaded (``FLAG_USE_EXT_UR_CAP``, port
+            ``EXT_UR_CAP_PORT``): the program with that node must be playing on the pendant.
+        modules: ``(rtde_control, rtde_receive)``; default the installed ur-rtde (the tests
+            pass a stand-in with its exact signatures).
     """
 
-    def __init__(self, host: str, rate_hz: float, control: bool = True):
+    def __init__(
+        self,
+        host: str,
+        rate_hz: float,
+        control: bool = True,
+        external_control: bool = False,
+        modules=None,
+    ):
+        if modules is None:
+            try:
+                import rtde_control
+                import rtde_receive
+            except ImportError:
+                raise RobotError(
+                    "ur-rtde is not installed: pip install 'pih_drake[robot]' (ur-rtde==1.6.5)"
+                ) from None
+            modules = (rtde_control, rtde_receive)
+        rtde_control, rtde_receive = modules
         try:
-            import rtde_receive
-        except ImportError:
-            raise RobotError(
-                "ur-rtde is not installed: pip install 'pih_drake[robot]' (ur-rtde==1.6.5)"
-            ) from None
-        try:
-            self._recv = rtde_receive.RTDEReceiveInterface(host, rate_hz)
+            self._recv = rtde_receive.RTDEReceiveInterface(host, float(rate_hz))
             self._ctrl = None
             if control:
-                import rtde_control
-
-                self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
+                C = rtde_control.RTDEControlInterface
+                flags = int(C.FLAG_USE_EXT_UR_CAP if external_control else C.FLAG_UPLOAD_SCRIPT)
+                self._ctrl = C(host, float(rate_hz), flags, EXT_UR_CAP_PORT)
         except RuntimeError as e:
             raise RobotError(f"cannot connect to the controller at {host}: {e}") from None
 
@@ -57,6 +76,10 @@ class URRTDE:
 
     def actual_tcp_force(self) -> np.ndarray:
         return np.array(self._recv.getActualTCPForce(), dtype=float)
+
+    def protective_stopped(self) -> bool:
+        """The controller is in a protective (or emergency) stop: it has stopped the arm."""
+        return bool(self._recv.isProtectiveStopped()) or bool(self._recv.isEmergencyStopped())
 
     def speed_scaling(self) -> float:
         """The speed slider times any speed scaling the controller applies (0..1)."""
@@ -78,6 +101,16 @@ class URRTDE:
 
     def move_j(self, q, speed: float, accel: float) -> None:
         self._ok(self._control().moveJ(list(map(float, q)), speed, accel), "moveJ")
+
+    def move_l(self, pose, speed: float, accel: float) -> None:
+        self._ok(self._control().moveL(list(map(float, pose)), speed, accel), "moveL")
+
+    def inverse_kinematics(self, pose, qnear) -> np.ndarray:
+        """The controller's (calibrated) joint solution for a TCP pose, nearest ``qnear``."""
+        q = self._control().getInverseKinematics(
+            list(map(float, pose)), list(map(float, qnear)), 1e-10, 1e-10
+        )
+        return np.array(q, dtype=float)
 
     def init_period(self):
         return self._control().initPeriod()

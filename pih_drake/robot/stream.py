@@ -1,20 +1,30 @@
 """Run an exported insertion: start check, slow move to the start, servoJ stream, force guard.
 
-``run_insertion(robot, export, log_path)`` drives any object with ``URRTDE``'s methods (the
-real controller, or a recorded stand-in in the tests) through the same steps as the URScript
-program of ``pih_drake.robot.export``, with the same numbers (read from insertion.json):
+``run_insertion(robot, export, log_path, options=RunOptions(...))`` drives any object with
+``URRTDE``'s methods (the real controller, or a stand-in in the tests) through the same steps
+as the URScript program, with the numbers of insertion.json (validated on reading,
+robot/validate.py):
 
-1. the actual joints against the path's first sample (``export.start_check``): refuse to
-   move if any joint is off by more than the tolerance or would turn more than 180 deg, or
-   if the speed slider is below 100% (the controller would stretch each servoJ and the
-   fixed-period stream would skip samples, docs/robot.md);
-2. set the TCP and payload, move slowly to the first sample (moveJ), tare the force sensor
-   (e-Series);
-3. one servoJ per controller cycle (``initPeriod`` / ``waitPeriod``), the last sample held
-   for the lookahead time; every cycle the actual joints, TCP pose and TCP force are logged
-   and the mean TCP force over the force window is compared with the limit: above it,
-   servoStop and stopJ at once;
-4. the log written as CSV (atomically, with every cycle run: also after Ctrl-C or a robot
+1. the commanded path: the export's TCP path in the taught hole frame, moved back
+   ``air_offset_mm`` along +z_H and time-scaled by ``speed_scale`` (robot/motion.py); its
+   joints from the controller's calibrated IK (``getInverseKinematics(pose, qnear)``, qnear
+   = the nominal joints; checked for the same branch and continuity; the largest difference
+   is reported) or, with ``ik="nominal"``, the nominal DH joints;
+2. the start check: the pipe's rim outside the approach stand-off (else: back out with
+   ``python -m pih_drake.robot retract``), the actual TCP within 1 mm and 1 deg of the
+   planned start (base frame), each joint within 2 deg of the plan's start, no turn, the
+   speed slider at 100%;
+3. TCP and payload, a slow moveJ to the start, the force sensor tared (e-Series), a force
+   baseline averaged at rest in free space and subtracted (both series; CB3's estimate has
+   offsets of tens of newtons);
+4. one servoJ per controller cycle (``initPeriod`` / ``waitPeriod``), the last sample held for
+   the lookahead time; every cycle the actual joints, TCP pose and TCP force are logged and
+   the mean |force - baseline| over the force window (at least 3 cycles on CB3) is compared
+   with the limit (``force_limit_N``, never above the study's). Above it: servoStop and stopJ
+   at the deceleration that stops the pipe end within 1 mm (``motion.stop_decel``), then a
+   slow retract along +z_H out of the fitting (``retract=False`` to stay). A protective stop
+   ends the stream (the controller has stopped the arm);
+5. the log written as CSV (atomically, with every cycle run: also after Ctrl-C or a robot
    error, which first stop the arm), the final TCP pose against the plan.
 
 ``dry_run=True`` does all of it except sending anything to the robot: it reads the state at
@@ -25,6 +35,7 @@ the force readings and the log can be looked at before the first motion.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -32,14 +43,34 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.cell.kinematics import pose_vector
+from pih_drake.cell.kinematics import (
+    KinematicsError,
+    follow_branch,
+    load_arm,
+    pose_from_vector,
+    pose_vector,
+)
+from pih_drake.cell.transforms import inv_pose
+from pih_drake.config import ConfigError
 from pih_drake.robot.export import (
     FORMAT_NAME,
     MOVEJ_ACCEL,
     MOVEJ_SPEED,
-    STOP_DECEL_RAD_S2,
     load_force_guard,
     start_check,
+)
+from pih_drake.robot.motion import (
+    RETRACT_ACCEL_M_S2,
+    RETRACT_SPEED_M_S,
+    START_JOINT_TOL_DEG,
+    cartesian_start_problem,
+    check_run_options,
+    offset_poses,
+    retime_poses,
+    retract_distance_m,
+    retract_pose,
+    rim_clearance_m,
+    stop_decel,
 )
 from pih_drake.robot.validate import UnsafeExportError, validate_export_data
 
@@ -74,6 +105,23 @@ class LoadedExport:
     lookahead_s: float
     gain: float
     hold_samples: int
+    arm: str = "ur5"
+    X_BH: np.ndarray | None = None
+    X_TP: np.ndarray | None = None
+    X_FT: np.ndarray | None = None
+    pipe_radius_m: float = 0.006
+    approach_distance_m: float = 0.015
+    segments: tuple = ()
+    folder: Path | None = None
+
+    @property
+    def kin(self):
+        return load_arm(self.arm)
+
+    @property
+    def X_FP(self) -> np.ndarray:
+        """The pipe end face in the flange (nominal grasp)."""
+        return self.X_FT @ self.X_TP
 
 
 def load_export(folder: str | Path) -> LoadedExport:
@@ -107,6 +155,16 @@ def load_export(folder: str | Path) -> LoadedExport:
             lookahead_s=float(s["servoj_lookahead_s"]),
             gain=float(s["servoj_gain"]),
             hold_samples=int(s["hold_samples"]),
+            arm=str(d["cell"]["arm"]),
+            X_BH=np.array(d["cell"]["X_BH"], dtype=float),
+            X_TP=np.array(d["cell"]["X_TP"], dtype=float),
+            X_FT=np.array(d["cell"]["X_FT"], dtype=float),
+            pipe_radius_m=float(d["cell"]["pipe"]["radius_m"]),
+            approach_distance_m=float(d["timing"]["approach_distance_m"]),
+            segments=tuple(
+                (g["name"], float(g["t_start"]), float(g["t_end"])) for g in d["segments"]
+            ),  # fmt: skip
+            folder=Path(folder),
         )
     except ExportFileError:
         raise
@@ -122,15 +180,125 @@ def load_export(folder: str | Path) -> LoadedExport:
     return ex
 
 
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run an export (``python -m pih_drake.robot run`` options).
+
+    Attributes:
+        force_limit_N: the force guard's limit; None = the export's (the study's), never above.
+        speed_scale: 0 < s <= 1: the path 1/s times slower (time-scaled, same poses).
+        air_offset_mm: the whole path this far back along +z_H (a first run in the air).
+        retract: after a force trip, retract slowly along +z_H out of the fitting.
+        ik: ``"controller"``: joint targets from the controller's calibrated inverse
+            kinematics (getInverseKinematics, qnear = the nominal plan); ``"nominal"``: the
+            nominal DH joints of the file.
+    """
+
+    force_limit_N: float | None = None
+    speed_scale: float = 1.0
+    air_offset_mm: float = 0.0
+    retract: bool = True
+    ik: str = "controller"
+
+
 @dataclass
 class RunResult:
     """How a run ended."""
 
-    reason: str  # "done", "force_limit", "dry_run"
+    reason: str  # "done", "force_limit", "protective_stop", "dry_run"
     samples_sent: int
     max_force_N: float
     final_tcp_error_m: float
     log: Path | None
+    stop_decel_rad_s2: float = 0.0
+    stop_tcp_pose: np.ndarray | None = None
+    stop_force_N: float = float("nan")
+    retracted_m: float = 0.0
+    ik: str = "nominal"
+    ik_max_diff_rad: float = 0.0
+    force_baseline_N: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class CommandPath:
+    """The path as it will be commanded: uniform samples at the controller rate."""
+
+    times: np.ndarray
+    X_BT: np.ndarray  # (N, 4, 4) planned TCP poses in the base (taught hole frame)
+    tcp_vectors: np.ndarray  # (N, 6) the same as UR pose vectors
+    q_nominal: np.ndarray  # (N, 6) nominal DH joints on the export's branch
+
+
+#: On CB3 the TCP force is estimated from joint currents: the guard averages at least this
+#: many cycles (24 ms at 125 Hz) so that one noisy sample does not decide.
+MIN_FORCE_WINDOW_CB3 = 3
+#: Cycles of force readings at rest, in free space at the start, averaged into the baseline.
+BASELINE_CYCLES = 25
+#: The controller's IK may differ from the nominal joints by calibration (mrad); more than
+#: this on any joint is another branch or a wrong hole.
+IK_BRANCH_TOL_RAD = 0.05
+
+
+def command_path(ex: LoadedExport, opts: RunOptions) -> CommandPath:
+    """The export's TCP path moved back by the air offset and time-scaled, with nominal joints."""
+    check_run_options(opts.speed_scale, opts.air_offset_mm)
+    X_BT = offset_poses(pose_from_vector(ex.tcp_pose_vectors), ex.X_BH, opts.air_offset_mm * 1e-3)
+    times, X_BT = retime_poses(ex.times, X_BT, opts.speed_scale, ex.rate_hz)
+    if opts.speed_scale == 1.0 and opts.air_offset_mm == 0.0:
+        q = ex.q.copy()
+    else:
+        q, _, _ = follow_branch(times, X_BT @ inv_pose(ex.X_FT), ex.kin, q_seed=ex.q[0])
+    return CommandPath(times, X_BT, pose_vector(X_BT), q)
+
+
+def controller_joints(robot, path: CommandPath, kin) -> tuple[np.ndarray, float]:
+    """Joint targets from the controller's IK of every planned TCP pose, near the nominal ones.
+
+    Returns ``(q (N, 6), largest |calibrated - nominal| joint difference, rad)``.
+
+    Raises:
+        StartCheckError: the controller's solution left the plan's branch or jumps (nothing
+            was moved).
+    """
+    q = np.array([robot.inverse_kinematics(p, qn) for p, qn in
+                  zip(path.tcp_vectors, path.q_nominal)], dtype=float)  # fmt: skip
+    if q.shape != path.q_nominal.shape or not np.all(np.isfinite(q)):
+        raise StartCheckError("controller IK: no finite solution for every sample")
+    diff = np.abs(q - path.q_nominal)
+    if diff.max() > IK_BRANCH_TOL_RAD:
+        i, j = np.argwhere(diff > IK_BRANCH_TOL_RAD)[0]
+        raise StartCheckError(
+            f"controller IK at sample {i}, joint {j + 1}: {diff[i, j]:.3f} rad from the nominal "
+            f"plan (more than {IK_BRANCH_TOL_RAD:g}): another branch, or the hole was taught wrong"
+        )
+    qd = np.abs(np.diff(q, axis=0)) * (1.0 / np.diff(path.times))[:, None]
+    over = qd > kin.velocity
+    if over.any():
+        i, j = np.argwhere(over)[0]
+        raise StartCheckError(
+            f"controller IK at sample {i + 1}, joint {j + 1}: {qd[i, j]:.3f} rad/s over the limit"
+        )
+    return q, float(diff.max())
+
+
+def start_problem(robot, ex: LoadedExport, path: CommandPath, q_start) -> str | None:
+    """Why the robot may not start, or None: the pipe in or near the bore, the TCP not at the
+    start (1 mm, 1 deg, base frame), a joint off the plan's branch."""
+    tcp = robot.actual_tcp_pose()
+    rim = float(rim_clearance_m(pose_from_vector(tcp), ex.X_BH, ex.X_TP, ex.pipe_radius_m))
+    standoff = ex.approach_distance_m / 2
+    if rim < standoff:
+        return (
+            f"the pipe's end-face rim is {rim * 1e3:.1f} mm in front of the entry plane, inside "
+            f"the approach stand-off ({standoff * 1e3:g} mm): it may be in or at the bore. Back "
+            f"out straight along +z_H first: python -m pih_drake.robot retract "
+            f"{ex.folder or 'EXPORT_DIR'} --host IP"
+        )
+    why = cartesian_start_problem(tcp, path.tcp_vectors[0])
+    if why:
+        return why
+    tol = min(ex.start_tolerance_rad, math.radians(START_JOINT_TOL_DEG))
+    return start_check(robot.actual_q(), q_start, tol)
 
 
 LOG_COLUMNS = (
@@ -153,85 +321,157 @@ def _write_csv(path: Path, rows: list[list[float]]) -> None:
 
 
 def run_insertion(
-    robot, ex: LoadedExport, log_path: str | Path, dry_run: bool = False, sleep=time.sleep
+    robot,
+    ex: LoadedExport,
+    log_path: str | Path,
+    dry_run: bool = False,
+    sleep=time.sleep,
+    options: RunOptions | None = None,
 ) -> RunResult:
     """Run (or dry-run) the export ``ex`` on ``robot``; write the CSV log to ``log_path``.
 
     ``sleep`` paces the dry run (which sends no servoJ, whose waitPeriod would pace it).
+    The dry run asks the controller nothing but its state, so it uses the nominal joints.
 
     Raises:
-        StartCheckError: the robot is not at the path's start (nothing was sent).
+        StartCheckError: the robot may not start (nothing was sent); also a force limit above
+            the export's, a bad speed scale or air offset.
     """
+    opts = options or RunOptions()
     log_path = Path(log_path)
-    q_now = robot.actual_q()
-    why = start_check(q_now, ex.q[0], ex.start_tolerance_rad)
+    limit = ex.force_limit_N if opts.force_limit_N is None else float(opts.force_limit_N)
+    if not (math.isfinite(limit) and 0.0 < limit <= ex.force_limit_N):
+        raise StartCheckError(
+            f"--force-limit must be in (0, {ex.force_limit_N:g}] N (the study's limit), got {limit!r}"
+        )
+    if opts.ik not in ("controller", "nominal"):
+        raise StartCheckError(f"ik must be 'controller' or 'nominal', got {opts.ik!r}")
+    try:
+        path = command_path(ex, opts)
+    except (ConfigError, KinematicsError) as e:
+        raise StartCheckError(str(e)) from None
+    kin = ex.kin
+    use_ik = opts.ik == "controller" and not dry_run
+    q_cmd, ik_diff = controller_joints(robot, path, kin) if use_ik else (path.q_nominal, 0.0)
+    if not dry_run:
+        # Not a motion: the TCP pose the start check reads is then the export's TCP (the dry
+        # run, receive only, reads the installation's, which docs/robot.md says to set).
+        robot.set_tcp(ex.tcp_in_flange)
+        robot.set_payload(ex.payload_kg, ex.payload_cog_m)
+    why = start_problem(robot, ex, path, q_cmd[0])
     if why:
         raise StartCheckError(f"start check: {why}")
     scaling = robot.speed_scaling()
     if not dry_run and scaling < MIN_SPEED_SCALING:
         raise StartCheckError(
             f"start check: the speed slider is at {scaling * 100:.0f}%: a fixed-period servoJ "
-            "stream skips samples when the controller slows down; set it to 100% (for a slow "
-            "first run use the URScript program, docs/robot.md)"
+            "stream skips samples when the controller slows down; set it to 100% (for a slower "
+            "run use --speed-scale, docs/robot.md)"
         )
+    decel = stop_decel(q_cmd, ex.rate_hz, kin, ex.X_FP)
     if not dry_run:
-        robot.set_tcp(ex.tcp_in_flange)
-        robot.set_payload(ex.payload_kg, ex.payload_cog_m)
-        robot.move_j(ex.q[0], MOVEJ_SPEED, MOVEJ_ACCEL)
+        robot.move_j(q_cmd[0], MOVEJ_SPEED, MOVEJ_ACCEL)
         if ex.series == "e-Series":
             robot.zero_ft_sensor()
-    targets = np.concatenate([ex.q[1:], np.repeat(ex.q[-1:], ex.hold_samples, axis=0)])
-    plan = np.concatenate(
-        [ex.tcp_pose_vectors[1:], np.repeat(ex.tcp_pose_vectors[-1:], ex.hold_samples, axis=0)]
-    )
+    baseline = _force_baseline(robot, ex.rate_hz, sleep)
+    hold = ex.hold_samples
+    targets = np.concatenate([q_cmd[1:], np.repeat(q_cmd[-1:], hold, axis=0)])
+    plan = np.concatenate([path.tcp_vectors[1:], np.repeat(path.tcp_vectors[-1:], hold, axis=0)])
+    window = ex.force_window_samples
+    if ex.series == "CB3":
+        window = max(window, MIN_FORCE_WINDOW_CB3)
+    guard = _Guard(limit, window, baseline)
     rows: list[list[float]] = []
     try:
-        reason, max_force = _stream(robot, ex, targets, plan, rows, dry_run, sleep)
+        reason = _stream(robot, ex.rate_hz, ex.lookahead_s, ex.gain, targets, plan, rows,
+                         dry_run, sleep, guard, decel, len(path.times))  # fmt: skip
     except BaseException:
         # Ctrl-C, a refused command, a lost connection: stop the arm, keep the log so far.
         if not dry_run:
-            _stop_quietly(robot)
+            _stop_quietly(robot, decel)
         _write_csv(log_path, rows)
         raise
     _write_csv(log_path, rows)
+    res = RunResult(reason, 0 if dry_run else len(rows), guard.max_mean, 0.0, log_path,
+                    decel, ik=opts.ik if use_ik else "nominal", ik_max_diff_rad=ik_diff,
+                    force_baseline_N=baseline)  # fmt: skip
+    if reason in ("force_limit", "protective_stop"):
+        res.stop_tcp_pose = robot.actual_tcp_pose()
+        res.stop_force_N = guard.mean
+        if reason == "force_limit" and opts.retract:
+            res.retracted_m = retract(robot, ex)
     final = robot.actual_tcp_pose()
-    err = float(np.linalg.norm(final[:3] - ex.tcp_pose_vectors[-1, :3]))
-    return RunResult(reason, 0 if dry_run else len(rows), max_force, err, log_path)
+    res.final_tcp_error_m = float(np.linalg.norm(final[:3] - path.tcp_vectors[-1, :3]))
+    return res
 
 
-def _stream(robot, ex: LoadedExport, targets, plan, rows, dry_run: bool, sleep):
-    """The servoJ loop; appends one log row per cycle. Returns ``(reason, max mean force)``."""
-    dt, n = 1.0 / ex.rate_hz, len(ex.times)
-    window = np.zeros(ex.force_window_samples)
-    reason, max_force = "dry_run" if dry_run else "done", 0.0
+def retract(robot, ex: LoadedExport, distance_m: float | None = None) -> float:
+    """Move the TCP straight out along +z_H, slowly, until the pipe's rim is back at the
+    approach stand-off (or ``distance_m``). Returns the distance moved (m)."""
+    tcp = robot.actual_tcp_pose()
+    if distance_m is None:
+        rim = float(rim_clearance_m(pose_from_vector(tcp), ex.X_BH, ex.X_TP, ex.pipe_radius_m))
+        distance_m = retract_distance_m(rim, ex.approach_distance_m)
+    robot.move_l(retract_pose(tcp, ex.X_BH, distance_m), RETRACT_SPEED_M_S, RETRACT_ACCEL_M_S2)
+    return float(distance_m)
+
+
+class _Guard:
+    """Mean |TCP force - baseline| over the window, against the limit (the simulator's rule)."""
+
+    def __init__(self, limit_N: float, samples: int, baseline: np.ndarray):
+        self.limit, self.baseline = limit_N, np.asarray(baseline, dtype=float)
+        self.buf = np.zeros(samples)
+        self.k, self.mean, self.max_mean = 0, 0.0, 0.0
+
+    def add(self, f) -> tuple[float, bool]:
+        norm = float(np.linalg.norm(np.asarray(f[:3], dtype=float) - self.baseline))
+        self.buf[self.k % len(self.buf)] = norm
+        self.k += 1
+        self.mean = float(self.buf.mean())
+        self.max_mean = max(self.max_mean, self.mean)
+        return norm, self.mean > self.limit
+
+
+def _force_baseline(robot, rate_hz: float, sleep) -> np.ndarray:
+    """Mean TCP force (3,) at rest in free space, before the path (subtracted by the guard)."""
+    f = []
+    for _ in range(BASELINE_CYCLES):
+        f.append(np.asarray(robot.actual_tcp_force(), dtype=float)[:3])
+        sleep(1.0 / rate_hz)
+    return np.mean(f, axis=0)
+
+
+def _stream(robot, rate_hz, lookahead, gain, targets, plan, rows, dry_run, sleep, guard, decel, n):
+    """The servoJ loop; appends one log row per cycle. Returns why it ended."""
+    dt = 1.0 / rate_hz
     for k, (q_cmd, tcp_plan) in enumerate(zip(targets, plan)):
         t_start = None if dry_run else robot.init_period()
         if not dry_run:
-            robot.servo_j(q_cmd, dt, ex.lookahead_s, ex.gain)
+            robot.servo_j(q_cmd, dt, lookahead, gain)
         q_act, tcp, f = robot.actual_q(), robot.actual_tcp_pose(), robot.actual_tcp_force()
-        f_norm = float(np.linalg.norm(f[:3]))
-        window[k % len(window)] = f_norm
-        f_mean = float(window.mean())
-        max_force = max(max_force, f_mean)
-        rows.append([ex.times[0] + (k + 1) * dt, min(k + 1, n - 1), *q_cmd, *q_act, *tcp_plan,
-                     *tcp, *f[:3], f_norm, f_mean, robot.speed_scaling()])  # fmt: skip
-        if f_mean > ex.force_limit_N:
+        f_norm, tripped = guard.add(f)
+        rows.append([(k + 1) * dt, min(k + 1, n - 1), *q_cmd, *q_act, *tcp_plan,
+                     *tcp, *f[:3], f_norm, guard.mean, robot.speed_scaling()])  # fmt: skip
+        if robot.protective_stopped():
+            return "protective_stop"  # the controller has stopped the arm; nothing to send
+        if tripped:
             if not dry_run:
-                robot.servo_stop(STOP_DECEL_RAD_S2)
-                robot.stop_j(STOP_DECEL_RAD_S2)
-            return "force_limit", max_force
+                robot.servo_stop(decel)
+                robot.stop_j(decel)
+            return "force_limit"
         if dry_run:
             sleep(dt)  # read at about the controller rate; nothing is sent
         else:
             robot.wait_period(t_start)
     if not dry_run:
-        robot.servo_stop(STOP_DECEL_RAD_S2)
-    return reason, max_force
+        robot.servo_stop(decel)
+    return "dry_run" if dry_run else "done"
 
 
-def _stop_quietly(robot) -> None:
+def _stop_quietly(robot, decel: float) -> None:
     for stop in (robot.servo_stop, robot.stop_j):
         try:
-            stop(STOP_DECEL_RAD_S2)
+            stop(decel)
         except Exception:  # noqa: BLE001 - best effort: the connection may be gone
             pass
