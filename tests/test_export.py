@@ -21,6 +21,7 @@ from pih_drake.robot.export import (
     to_json_data,
     to_urscript,
 )
+from pih_drake.robot.program import parse_program
 from pih_drake.trajectory.movements import PlanningError, plan_insertion
 
 
@@ -75,8 +76,12 @@ def test_urscript_numbers_read_back_match_the_joint_and_tcp_path(ex):
     dp, dr = pose_error(fk(q) @ ex.scenario.X_FT, ex.joints.X_BT)
     assert dp.max() < 1e-9 and dr.max() < 1e-9
     lines = text.splitlines()
-    assert lines[0] == "def pih_insertion():" and lines[-1] == "end"
-    assert sum(ln.strip().startswith("servoj([") for ln in lines) == len(ex.times) - 1
+    # A Script (file) node inlines the file: the function, then the line that runs it.
+    assert lines[0] == "def pih_insertion():" and lines[-2:] == ["end", "pih_insertion()"]
+    assert sum(ln.strip().startswith("pih_step(p[") for ln in lines) == len(ex.times) - 1
+    # Each step gives the controller the planned TCP pose, its IK starts from the nominal joints.
+    _, _, tcp = parse_program(text)
+    np.testing.assert_allclose(tcp, pose_vector(ex.joints.X_BT), atol=1e-9)
     assert sum("movement" in ln and "textmsg" in ln for ln in lines) == 3
     assert "set_tcp(p[0.0000000000, 0.0000000000, 0.1500000000," in text
 
@@ -112,7 +117,8 @@ def test_cli_writes_a_json_file(tmp_path):
 def test_cli_prints_urscript_and_rejects_bad_parameters(capsys):
     assert main(["--params", "-0.87", "5", "0", "--format", "urscript"]) == 0
     out = capsys.readouterr()
-    assert out.out.startswith("def pih_insertion():") and out.err == ""
+    assert out.out.startswith("def pih_insertion():")
+    assert out.err.startswith("fixture: movement 3 runs") and out.err.count("\n") == 1
     assert "ideal parts enter the bore." in out.out
     assert main(["--params", "1.2", "nan", "0", "--format", "json"]) == 2
     err = capsys.readouterr().err
@@ -154,9 +160,10 @@ def test_export_uses_the_given_cell(tmp_path):
 URSCRIPT_BUILTINS = {
     "set_tcp", "set_payload", "get_actual_joint_positions", "get_actual_tcp_pose",
     "get_tcp_force", "popup", "textmsg", "movej", "servoj", "stopj", "sync", "sleep",
-    "sqrt", "norm", "pose_dist", "zero_ftsensor",
+    "sqrt", "norm", "pose_dist", "zero_ftsensor", "get_inverse_kin", "pose_trans", "pose_inv",
+    "movel",
 }  # fmt: skip
-KEYWORDS = {"if", "while", "not", "and", "or", "thread", "def", "run", "kill", "join"}
+KEYWORDS = {"if", "while", "not", "and", "or", "thread", "def", "run", "kill", "join", "return"}
 
 
 def _script_structure(text):
@@ -166,7 +173,7 @@ def _script_structure(text):
         line = re.sub(r'"[^"]*"', '""', raw.split("#")[0]).strip()
         if not line:
             continue
-        m = re.match(r"(def|thread)\s+(\w+)\(\):$", line)
+        m = re.match(r"(def|thread)\s+(\w+)\((\w+(, \w+)*)?\):$", line)
         if m:
             defined.add(m.group(2))
             depth += 1
@@ -187,7 +194,8 @@ def test_urscript_parses_and_calls_only_builtins_or_its_own_functions(arm):
     sc = dataclasses.replace(load_scenario(), arm=arm)
     text = to_urscript(build_export(ActionParams(0.0, 10.0, 0.0), sc))
     defined, called = _script_structure(text)
-    assert defined == {"pih_insertion", "pih_force_guard", "pih_stream"}
+    assert defined == {"pih_insertion", "pih_force_guard", "pih_stream", "pih_step", "pih_rim",
+                       "pih_retract"}  # fmt: skip
     unknown = called - URSCRIPT_BUILTINS - defined
     assert not unknown, f"unknown calls: {unknown}"
     assert ("zero_ftsensor" in called) == (arm == "ur5e")  # e-Series only
@@ -202,20 +210,23 @@ def test_urscript_preamble_start_check_and_force_guard_carry_the_scenario_values
     assert f"set_payload({mass:.6f}, [0.0000000000, 0.0000000000, {cog[2]:.10f}])" in lines
     # pipe centre at X_FT X_TP minus half its length: 0.15 + 0.07 - 0.06 = 0.16 m.
     assert cog[2] == pytest.approx((0.825 * 0.05 + 0.1 * 0.128 + 0.033 * 0.16) / 0.958)
-    assert "pih_tolerance = 0.0872664626  # 5 deg" in lines
+    assert "pih_tolerance = 0.0349065850  # 2 deg" in lines
     i_check = lines.index("pih_q = get_actual_joint_positions()")
     i_movej = next(i for i, ln in enumerate(lines) if ln.startswith("movej(pih_q_start"))
     i_halt = [i for i, ln in enumerate(lines) if ln == "halt"]
-    assert i_check < i_halt[0] < i_halt[1] < i_movej  # both halts of the check precede the movej
-    assert "if pih_d > 3.14159265359:" in lines and "if pih_d > pih_tolerance:" in lines
-    # Force guard: the simulator's 150 N over 10 ms = 1.25 -> 1 cycle at 125 Hz.
-    assert "global pih_force_limit = 150  # N, mean over 1 cycles (0.01 s)" in lines
+    assert i_check < i_halt[2] < i_movej  # the three halts of the start check precede the movej
+    assert lines[i_movej - 1] == "pih_q_start = get_inverse_kin(pih_tcp_start, qnear=pih_q_start)"
+    # Force guard: the simulator's 150 N over 10 ms = 1.25 -> 1 cycle at 125 Hz, 3 on a CB3.
+    assert "global pih_force_limit = 150  # N, mean over 3 cycles" in lines
     assert "if pih_force_mean > pih_force_limit:" in lines
+    assert "global pih_stop_a = 13  # rad/s^2: the pipe end stops within 1 mm" in lines
     i_exceed = lines.index("if pih_force_exceeded:")
-    assert lines[i_exceed + 1 : i_exceed + 3] == ["kill pih_motion", "stopj(4)"]
+    assert lines[i_exceed + 1 : i_exceed + 3] == ["kill pih_motion", "stopj(pih_stop_a)"]
+    assert "pih_retract()" in lines[i_exceed:]
     # The end: the last sample held for the lookahead (0.1 s = 13 cycles) before the stop.
     assert "while h < 13:" in lines
-    assert "servoj(pih_q_end, t=0.008, lookahead_time=0.1, gain=300)" in lines
+    assert "pih_step(pih_tcp_end, pih_q_end)" in lines
+    assert "servoj(q, t=0.008, lookahead_time=0.1, gain=300)" in lines
     assert any(ln.startswith('textmsg("pih_drake: final TCP position error (m) "') for ln in lines)
     np.testing.assert_allclose(
         [float(v) for v in re.search(r"pih_tcp_end = p\[([^\]]*)\]", text).group(1).split(",")],
@@ -229,6 +240,7 @@ def test_e_series_force_window_spans_five_cycles_and_the_json_says_ur5e():
     ex5 = build_export(ActionParams(0.0, 10.0, 0.0), sc)
     text = to_urscript(ex5)
     assert "buf = [0.0, 0.0, 0.0, 0.0, 0.0]" in text and "while h < 50:" in text
+    assert "servoj(q, t=0.002, lookahead_time=0.1, gain=300)" in text
     data = to_json_data(ex5)
     assert data["robot"]["model"] == "UR5e" and data["robot"]["series"] == "e-Series"
     assert data["robot"]["dh"]["d_m"] == [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996]

@@ -26,7 +26,6 @@ import argparse
 import json
 import math
 import os
-import re
 import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -45,7 +44,15 @@ from pih_drake.cell.kinematics import (
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
 from pih_drake.config import ConfigError, load_yaml, to_dict
 from pih_drake.params import ActionParams, ParameterError
-from pih_drake.robot.motion import joint_accel_max
+from pih_drake.robot.motion import (
+    air_scenario,
+    check_run_options,
+    fitting_lift_m,
+    joint_accel_max,
+    scaled_timing,
+)
+from pih_drake.robot.program import insertion_program, parse_program, retract_program
+from pih_drake.robot.ros2 import ros2_trajectory_yaml
 from pih_drake.robot.validate import validate_export_data
 from pih_drake.trajectory.movements import (
     InsertionPath,
@@ -66,8 +73,6 @@ SERVOJ_GAIN = 300
 #: Joint-space move to the approach start (rad/s^2, rad/s): slow, the operator watches it.
 MOVEJ_ACCEL = 0.5
 MOVEJ_SPEED = 0.25
-#: Deceleration of the stop after the stream or on the force guard, rad/s^2.
-STOP_DECEL_RAD_S2 = 4.0
 #: Largest distance of any joint from the path's first sample at which the program starts.
 START_TOLERANCE_DEG = 5.0
 #: The simulator's settings, whose force limit the robot keeps too.
@@ -183,6 +188,12 @@ class InsertionExport:
     kin: ArmKinematics
     force_guard: ForceGuard
     start_tolerance_rad: float
+    #: Run options baked into the export (robot/motion.py): the path time-scaled by
+    #: speed_scale and moved air_offset_m back along +z_H; the program's IK and retract.
+    speed_scale: float = 1.0
+    air_offset_m: float = 0.0
+    program_ik: str = "controller"
+    retract: bool = True
 
     @property
     def times(self) -> np.ndarray:
@@ -238,11 +249,20 @@ def build_export(
     q_seed=None,
     force_guard: ForceGuard | None = None,
     start_tolerance_deg: float = START_TOLERANCE_DEG,
+    speed_scale: float = 1.0,
+    air_offset_mm: float = 0.0,
+    program_ik: str = "controller",
+    retract: bool = True,
 ) -> InsertionExport:
     """Plan, map to the scenario's arm and solve the joints for one parameter set.
 
     Args:
         rate_hz: the servoj rate; default (and the only one accepted) the controller's.
+        speed_scale: 0 < s <= 1: the path 1/s times slower (``motion.scaled_timing``).
+        air_offset_mm: the whole path this far back along +z_H (a first run in the air).
+        program_ik: the URScript program's joints: ``"controller"`` (get_inverse_kin) or
+            ``"nominal"``.
+        retract: the program retracts along +z_H after a force trip.
 
     Raises:
         ParameterError, PlanningError, UnreachableError, KinematicsError: one-line errors.
@@ -254,8 +274,11 @@ def build_export(
     if not (math.isfinite(start_tolerance_deg) and 0.0 < start_tolerance_deg <= 30.0):
         raise PlanningError(f"start_tolerance_deg must be in (0, 30], got {start_tolerance_deg!r}")
     tm = timing if timing is not None else load_motion()
+    check_run_options(speed_scale, air_offset_mm)
+    tm = scaled_timing(tm, speed_scale)
     path = plan_insertion(params, sc, tm, rate_hz=rate)
-    jp = joint_path(path, sc, rate_hz=rate, q_seed=q_seed, kin=kin, uniform=True)
+    sc_air = air_scenario(sc, air_offset_mm * 1e-3)
+    jp = joint_path(path, sc_air, rate_hz=rate, q_seed=q_seed, kin=kin, uniform=True)
     return InsertionExport(
         path.params,
         sc,
@@ -266,6 +289,19 @@ def build_export(
         kin,
         force_guard if force_guard is not None else load_force_guard(),
         math.radians(start_tolerance_deg),
+        float(speed_scale),
+        air_offset_mm * 1e-3,
+        program_ik,
+        retract,
+    )
+
+
+def fixture_note(ex: InsertionExport) -> str:
+    """The fixture-compliance requirement of an export, one line (docs/robot.md)."""
+    lift = fitting_lift_m(ex.path.final_offset_m, ex.scenario.clearance_m)
+    return (
+        f"fixture: movement 3 runs {ex.path.final_offset_m * 1e3:+.3f} mm off the bore axis: the"
+        f" fitting must float up {lift * 1e3:.3f} mm on a compliant slide for the insertion"
     )
 
 
@@ -329,7 +365,9 @@ def to_json_data(ex: InsertionExport) -> dict:
             "radial_clearance_m": sc.clearance_m,
             "ideal_parts_enter_bore": ex.ideal_parts_enter_bore,
             "rotation_point_in_H_m": path.rotation_point.tolist(),
+            "fitting_lift_m": fitting_lift_m(path.final_offset_m, sc.clearance_m),
         },
+        "run_options": {"speed_scale": ex.speed_scale, "air_offset_m": ex.air_offset_m},
         "rate_hz": ex.rate_hz,
         "duration_s": path.duration,
         "sampling": "uniform steps of 1/rate_hz; the last sample (at or just after the end of "
@@ -349,189 +387,26 @@ def to_json(ex: InsertionExport) -> str:
 
 
 # --- URScript -------------------------------------------------------------------------------
-def _vec(v) -> str:
-    return "[" + ", ".join(f"{float(x):.10f}" for x in v) + "]"
-
-
-def _servoj(q: str, rate_hz: float) -> str:
-    return (
-        f"servoj({q}, t={1.0 / rate_hz:g}, lookahead_time={SERVOJ_LOOKAHEAD_S:g},"
-        f" gain={SERVOJ_GAIN:g})"
-    )
-
-
-def to_urscript(ex: InsertionExport) -> str:
-    """A guarded URScript program replaying the joint path with servoj at ``ex.rate_hz``."""
-    p, sc, path, jp, kin = ex.params, ex.scenario, ex.path, ex.joints, ex.kin
-    tcp = pose_vector(sc.X_FT)
-    mass, cog = ex.payload
-    fg = ex.force_guard
-    n_win = fg.samples(ex.rate_hz)
-    tol_deg = math.degrees(ex.start_tolerance_rad)
-    seg_idx = path.segment_index(jp.times)
-    X_end = jp.X_BT[-1]
-    warn = ex.contact_warning()
-    lines = [
-        "def pih_insertion():",
-        "  # Generated by pih_drake.robot.export: the paper's three-movement insertion (docs/trajectory.md,",
-        "  # docs/robot.md). Units: rad, s, m, kg, N. Joint angles = DH angles = controller angles.",
-        f"  # robot: {kin.model} ({kin.series}), servoj at {ex.rate_hz:g} Hz = the controller rate",
-        f"  # parameters: x={p.x_mm:g} mm, theta={p.theta_deg:g} deg, phi={p.phi_deg:g} deg,"
-        f" y={p.y_mm:g} mm",
-        f"  # duration {path.duration:.4f} s, {len(jp.times)} samples, IK branch"
-        f" {BRANCH_NAMES[jp.branch]}",
-        f"  # movement 3 runs {path.final_offset_m * 1e3:+.3f} mm off the bore axis (radial clearance"
-        f" {sc.clearance_m * 1e3:.3f} mm): ideal parts "
-        + ("enter the bore." if ex.ideal_parts_enter_bore else "hit the entry face!"),
-        *([f"  # {warn}"] if warn else []),
-        "  # Safety: start check (each joint within the tolerance of the first sample, no turn over",
-        "  # 180 deg), slow movej to the start, force guard (mean |TCP force| over the window, the",
-        "  # simulator's limit), last sample held for the lookahead time. Run at reduced speed first.",
-        f"  set_tcp(p{_vec(tcp)})",
-        f"  set_payload({mass:.6f}, {_vec(cog)})",
-        f"  pih_q_start = {_vec(jp.q[0])}",
-        "  # (global: the threads below read them)",
-        f"  global pih_q_end = {_vec(jp.q[-1])}",
-        f"  pih_tcp_end = p{_vec(pose_vector(X_end))}",
-        f"  pih_tolerance = {ex.start_tolerance_rad:.10f}  # {tol_deg:g} deg",
-        f"  global pih_force_limit = {fg.limit_N:g}  # N, mean over {n_win} cycles"
-        f" ({fg.window_s:g} s)",
-        "  # --- start check: the actual joints against the path's first sample",
-        "  pih_q = get_actual_joint_positions()",
-        "  pih_j = 0",
-        "  while pih_j < 6:",
-        "    pih_d = norm(pih_q[pih_j] - pih_q_start[pih_j])",
-        "    if pih_d > 3.14159265359:",
-        '      textmsg("pih_drake: start check failed, joint (0-based) ", pih_j)',
-        '      textmsg("pih_drake: would turn (rad) ", pih_d)',
-        '      popup("pih_drake: a joint would turn more than 180 deg to reach the start.'
-        ' Jog the robot to the path start (see the log).", "pih_drake start check",'
-        " error=True, blocking=True)",
-        "      halt",
-        "    end",
-        "    if pih_d > pih_tolerance:",
-        '      textmsg("pih_drake: start check failed, joint (0-based) ", pih_j)',
-        '      textmsg("pih_drake: distance from the start (rad) ", pih_d)',
-        f'      popup("pih_drake: a joint is more than {tol_deg:g} deg from the path start.'
-        ' Jog the robot to the path start (see the log).", "pih_drake start check",'
-        " error=True, blocking=True)",
-        "      halt",
-        "    end",
-        "    pih_j = pih_j + 1",
-        "  end",
-        '  textmsg("pih_drake: start check passed; moving to the approach start")',
-        f"  movej(pih_q_start, a={MOVEJ_ACCEL:g}, v={MOVEJ_SPEED:g})",
-    ]
-    if kin.series == "e-Series":
-        lines += [
-            "  sleep(0.5)",
-            "  zero_ftsensor()  # tare the force-torque sensor at rest, payload held",
-        ]
-    lines += [
-        "  global pih_force_exceeded = False",
-        "  global pih_force_mean = 0.0",
-        "  global pih_stream_done = False",
-        "  # --- force guard: mean |TCP force| over the window, every controller cycle",
-        "  thread pih_force_guard():",
-        f"    buf = {[0.0] * n_win}",
-        "    k = 0",
-        "    while True:",
-        "      f = get_tcp_force()",
-        "      buf[k] = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])",
-        "      k = k + 1",
-        f"      if k >= {n_win}:",
-        "        k = 0",
-        "      end",
-        "      total = 0.0",
-        "      i = 0",
-        f"      while i < {n_win}:",
-        "        total = total + buf[i]",
-        "        i = i + 1",
-        "      end",
-        f"      pih_force_mean = total / {n_win}",
-        "      if pih_force_mean > pih_force_limit:",
-        "        pih_force_exceeded = True",
-        "      end",
-        "      sync()",
-        "    end",
-        "  end",
-        "  # --- the path: one servoj per controller cycle",
-        "  thread pih_stream():",
-    ]
-    current = -1
-    for i in range(1, len(jp.times)):
-        seg = int(seg_idx[i])
-        if seg != current:
-            current = seg
-            name = path.segments[seg][0]
-            lines.append(f'    textmsg("pih_drake: movement {seg + 1} ({name})")')
-        lines.append("    " + _servoj(_vec(jp.q[i]), ex.rate_hz))
-    lines += [
-        "    # hold the last sample for the lookahead time, so the robot reaches it",
-        "    h = 0",
-        f"    while h < {ex.hold_samples}:",
-        "      " + _servoj("pih_q_end", ex.rate_hz),
-        "      h = h + 1",
-        "    end",
-        "    pih_stream_done = True",
-        "  end",
-        "  pih_guard = run pih_force_guard()",
-        "  pih_motion = run pih_stream()",
-        "  while not pih_stream_done and not pih_force_exceeded:",
-        "    sync()",
-        "  end",
-        "  if pih_force_exceeded:",
-        "    kill pih_motion",
-        f"    stopj({STOP_DECEL_RAD_S2:g})",
-        "    kill pih_guard",
-        '    textmsg("pih_drake: FORCE GUARD stopped the motion, mean TCP force (N) ", pih_force_mean)',
-        '    textmsg("pih_drake: TCP pose at the stop ", get_actual_tcp_pose())',
-        f'    popup("pih_drake: the TCP force exceeded {fg.limit_N:g} N (mean over'
-        f' {fg.window_s:g} s); the motion was stopped.", "pih_drake force guard",'
-        " error=True, blocking=True)",
-        "    halt",
-        "  end",
-        "  join pih_motion",
-        "  kill pih_guard",
-        f"  stopj({STOP_DECEL_RAD_S2:g})",
-        "  pih_tcp = get_actual_tcp_pose()",
-        '  textmsg("pih_drake: final TCP pose, actual ", pih_tcp)',
-        '  textmsg("pih_drake: final TCP pose, planned ", pih_tcp_end)',
-        '  textmsg("pih_drake: final TCP position error (m) ", pose_dist(pih_tcp, pih_tcp_end))',
-        '  textmsg("pih_drake: insertion done")',
-        "end",
-        "",
-    ]
-    return "\n".join(lines)
-
-
-_SERVOJ = re.compile(r"^\s*servoj\(\[([^\]]*)\],\s*t=([0-9.eE+-]+)")
-_START = re.compile(r"^\s*pih_q_start = \[([^\]]*)\]")
+def to_urscript(ex: InsertionExport, form: str = "node") -> str:
+    """The guarded URScript program (``program.insertion_program``): ``form="node"`` for a
+    PolyScope Script file node, ``"secondary"`` for the secondary interface."""
+    return insertion_program(
+        to_json_data(ex), form, ex.program_ik, ex.retract, MOVEJ_SPEED, MOVEJ_ACCEL,
+        ex.contact_warning(),
+    )  # fmt: skip
 
 
 def parse_urscript(text: str) -> tuple[np.ndarray, np.ndarray]:
-    """Read back ``(times, q)`` from a program written by ``to_urscript``.
-
-    ``pih_q_start`` is the sample at t = 0; each literal servoj adds its ``t`` to the clock
-    (the hold loop at the end repeats the last sample, which is already counted).
-    Times are rebuilt as ``k * t`` (no accumulated rounding).
-    """
-    times, qs = [], []
-    for line in text.splitlines():
-        m = _START.match(line)
-        if m:
-            times, qs = [0.0], [[float(v) for v in m.group(1).split(",")]]
-            continue
-        m = _SERVOJ.match(line)
-        if m:
-            qs.append([float(v) for v in m.group(1).split(",")])
-            times.append(len(times) * float(m.group(2)))
-    return np.array(times), np.array(qs)
+    """Read back ``(times, q)`` from a program written by ``to_urscript``
+    (``program.parse_program``; q are the nominal joints, the controller IK's qnear)."""
+    times, q, _ = parse_program(text)
+    return times, q
 
 
 # --- files ----------------------------------------------------------------------------------
 #: Files of an export folder.
-FOLDER_FILES = ("insertion.json", "insertion.script", "insertion.png", "params.yaml")
+FOLDER_FILES = ("insertion.json", "insertion.script", "insertion.png", "params.yaml",
+                "insertion_secondary.script", "retract.script", "insertion_ros2.yaml")  # fmt: skip
 
 
 def default_folder(params: ActionParams) -> Path:
@@ -565,6 +440,9 @@ def write_folder(ex: InsertionExport, folder: str | Path, info: dict | None = No
         "insertion.json": to_json(ex),
         "insertion.script": to_urscript(ex),
         "params.yaml": yaml.safe_dump(meta, sort_keys=False),
+        "insertion_secondary.script": to_urscript(ex, "secondary"),
+        "retract.script": retract_program(to_json_data(ex)),
+        "insertion_ros2.yaml": ros2_trajectory_yaml(to_json_data(ex)),
     }
     tmp = {name: folder / f".{name}.tmp" for name in FOLDER_FILES}
     try:
@@ -606,6 +484,15 @@ def add_arguments(parser: argparse.ArgumentParser, params_required: bool = True)
         "urscript / json: that one text to --out FILE or stdout",
     )
     parser.add_argument("--out", type=Path, default=None, help="output folder (or file)")
+    parser.add_argument("--speed-scale", type=float, default=1.0, metavar="S",
+                        help="0 < S <= 1: the path 1/S times slower (default 1)")  # fmt: skip
+    parser.add_argument("--air-offset-mm", type=float, default=0.0, metavar="D",
+                        help="the whole path D mm back along +z_H, in the air (default 0)")  # fmt: skip
+    parser.add_argument("--program-ik", choices=("controller", "nominal"), default="controller",
+                        help="the program's joints: the controller's get_inverse_kin of the "
+                        "planned TCP poses (default) or the nominal DH joints")  # fmt: skip
+    parser.add_argument("--no-retract", action="store_true",
+                        help="the program stays where the force guard stopped it")  # fmt: skip
 
 
 def parse_params(values) -> ActionParams:
@@ -631,7 +518,9 @@ def run(
         params = params if params is not None else parse_params(args.params)
         sc = load_scenario(args.scenario or scenario)
         tm = load_motion(args.motion)
-        ex = build_export(params, sc, tm, rate_hz=args.rate)
+        ex = build_export(params, sc, tm, rate_hz=args.rate, speed_scale=args.speed_scale,
+                          air_offset_mm=args.air_offset_mm, program_ik=args.program_ik,
+                          retract=not args.no_retract)  # fmt: skip
         validate_export_data(
             to_json_data(ex), load_force_guard().limit_N
         )  # the runner refuses what this would refuse
@@ -646,6 +535,7 @@ def run(
     warn = ex.contact_warning()
     if warn:
         print(warn, file=sys.stderr)
+    print(fixture_note(ex), file=sys.stderr)
     if args.format == "folder":
         scenario_name = str(args.scenario or scenario or "models/default_scenario.yaml")
         for f in write_folder(ex, out, {"scenario": scenario_name, **(info or {})}):

@@ -180,6 +180,28 @@ def stop_table(q, rate_hz, segments, decels, kin, X_FP) -> list[dict]:
     return rows
 
 
+# --- the force guard ---------------------------------------------------------------------
+#: On CB3 the TCP force is estimated from joint currents: the guard averages at least this
+#: many cycles (24 ms at 125 Hz) so that one noisy sample does not decide.
+MIN_FORCE_WINDOW_CB3 = 3
+#: Cycles of force readings at rest, in free space at the start, averaged into the baseline.
+BASELINE_CYCLES = 25
+
+
+def guard_window(samples: int, series: str) -> int:
+    """Cycles the force guard averages: the simulator's window, at least 3 on a CB3."""
+    return max(samples, MIN_FORCE_WINDOW_CB3) if series == "CB3" else samples
+
+
+def fitting_lift_m(final_offset_m: float, radial_clearance_m: float) -> float:
+    """How far the fitting must float up on its slide for movement 3 to go in.
+
+    Movement 3 runs ``final_offset_m`` above the bore axis; the bore takes a pipe up to the
+    radial clearance off its axis, the rest the (compliantly mounted) fitting must rise.
+    """
+    return max(final_offset_m - radial_clearance_m, 0.0)
+
+
 # --- the start check and the retract --------------------------------------------------------
 #: The start check: the actual TCP within these of the planned start (Cartesian, base frame).
 START_POSITION_TOL_M = 0.001

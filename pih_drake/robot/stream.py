@@ -60,11 +60,13 @@ from pih_drake.robot.export import (
     start_check,
 )
 from pih_drake.robot.motion import (
+    BASELINE_CYCLES,
     RETRACT_ACCEL_M_S2,
     RETRACT_SPEED_M_S,
     START_JOINT_TOL_DEG,
     cartesian_start_problem,
     check_run_options,
+    guard_window,
     offset_poses,
     retime_poses,
     retract_distance_m,
@@ -229,11 +231,6 @@ class CommandPath:
     q_nominal: np.ndarray  # (N, 6) nominal DH joints on the export's branch
 
 
-#: On CB3 the TCP force is estimated from joint currents: the guard averages at least this
-#: many cycles (24 ms at 125 Hz) so that one noisy sample does not decide.
-MIN_FORCE_WINDOW_CB3 = 3
-#: Cycles of force readings at rest, in free space at the start, averaged into the baseline.
-BASELINE_CYCLES = 25
 #: The controller's IK may differ from the nominal joints by calibration (mrad); more than
 #: this on any joint is another branch or a wrong hole.
 IK_BRANCH_TOL_RAD = 0.05
@@ -377,9 +374,7 @@ def run_insertion(
     hold = ex.hold_samples
     targets = np.concatenate([q_cmd[1:], np.repeat(q_cmd[-1:], hold, axis=0)])
     plan = np.concatenate([path.tcp_vectors[1:], np.repeat(path.tcp_vectors[-1:], hold, axis=0)])
-    window = ex.force_window_samples
-    if ex.series == "CB3":
-        window = max(window, MIN_FORCE_WINDOW_CB3)
+    window = guard_window(ex.force_window_samples, ex.series)
     guard = _Guard(limit, window, baseline)
     rows: list[list[float]] = []
     try:

@@ -1,0 +1,395 @@
+"""The URScript programs of an export: the insertion and the retract, in the two forms UR runs.
+
+``insertion_program(data, form)`` writes the guarded insertion from an export's JSON data
+(``export.to_json_data``, validated): everything in one ``def pih_insertion(): ... end``.
+
+- ``form="node"`` (``insertion.script``): the function followed by the line that calls it,
+  for a PolyScope *Script* node of type *File* (the file's text is inlined into the
+  program, so a bare ``def`` would define the function and run nothing);
+- ``form="secondary"`` (``insertion_secondary.script``): the ``def`` block alone, as the
+  controller's secondary interface (port 30002) expects: it compiles one program sent as a
+  ``def ... end`` and runs it (a trailing call would arrive as a second program and stop
+  the first).
+
+What the insertion does, in order: set_tcp / set_payload; the start check (the pipe's rim
+outside the approach stand-off, else a popup saying to run ``retract.script``; the actual
+TCP within 1 mm and 1 deg of the planned start; each joint within 2 deg of the plan's start
+and no turn); the controller's IK of the start pose and a slow movej there; the force sensor
+tared (e-Series) and a force baseline averaged at rest and subtracted (both series); the
+path as one step per controller cycle in a thread, each step the controller's own
+calibrated ``get_inverse_kin(pose, qnear)`` (qnear = the nominal joints; a solution more
+than 0.05 rad from them stops the program: another branch) or, with ``ik="nominal"``, the
+nominal joints; a force-guard thread (mean |force - baseline| over the window against the
+limit); on a trip ``stopj`` at the deceleration that stops the pipe end within 1 mm
+(``motion.stop_decel``), the stop pose and force logged, a slow retract along +z_H out of
+the fitting (unless ``retract=False``); final pose lines.
+
+``retract_program(data)`` is the pendant's way out: the TCP straight out along +z_H until the
+pipe's rim is back at the approach stand-off. Pure Python (robot side).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from pih_drake.cell.kinematics import load_arm, pose_vector
+from pih_drake.robot.motion import (
+    BASELINE_CYCLES,
+    RETRACT_ACCEL_M_S2,
+    RETRACT_SPEED_M_S,
+    START_ANGLE_TOL_DEG,
+    START_JOINT_TOL_DEG,
+    START_POSITION_TOL_M,
+    fitting_lift_m,
+    guard_window,
+    stop_decel,
+)
+
+#: The controller's IK may differ from the nominal joints by calibration (mrad); more than
+#: this on any joint is another branch (the same bound as the RTDE runner's).
+IK_BRANCH_TOL_RAD = 0.05
+FORMS = ("node", "secondary")
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{float(x):.10f}" for x in v) + "]"
+
+
+def _pose(v) -> str:
+    return "p" + _vec(v)
+
+
+def _data_arrays(data: dict):
+    q = np.array(data["joint_positions"], dtype=float)
+    tcp = np.array(data["tcp_pose_vectors"], dtype=float)
+    X_FT = np.array(data["cell"]["X_FT"], dtype=float)
+    X_TP = np.array(data["cell"]["X_TP"], dtype=float)
+    return q, tcp, X_FT, X_TP
+
+
+def _setup_lines(data: dict) -> list[str]:
+    """set_tcp, set_payload, the hole frame and the pipe's rim function (shared)."""
+    s, cell = data["safety"], data["cell"]
+    X_BH = np.array(cell["X_BH"], dtype=float)
+    X_FT = np.array(cell["X_FT"], dtype=float)
+    X_TP = np.array(cell["X_TP"], dtype=float)
+    r = float(cell["pipe"]["radius_m"])
+    return [
+        f"  set_tcp({_pose(pose_vector(X_FT))})",
+        f"  set_payload({s['payload_kg']:.6f}, {_vec(s['payload_cog_in_F_m'])})",
+        "  # the taught hole frame H in the Base, the pipe end face P in the TCP, +z_H in the Base",
+        f"  global pih_hole = {_pose(pose_vector(X_BH))}",
+        f"  global pih_tp = {_pose(pose_vector(X_TP))}",
+        f"  global pih_zh = {_vec(X_BH[:3, 2])}",
+        "  # how far the pipe's end-face rim is in front of the entry plane (z_H of its lowest point)",
+        "  def pih_rim(tcp):",
+        "    hp = pose_trans(pose_inv(pih_hole), pose_trans(tcp, pih_tp))",
+        "    az = pose_trans(hp, p[0, 0, 1, 0, 0, 0])[2] - hp[2]",
+        "    s = 1 - az * az",
+        "    if s < 0:",
+        "      s = 0",
+        "    end",
+        f"    return hp[2] - {r:.6f} * sqrt(s)",
+        "  end",
+        "  # the TCP straight out along +z_H until the rim is back at the approach stand-off",
+        "  def pih_retract():",
+        "    tcp = get_actual_tcp_pose()",
+        f"    d = {float(data['timing']['approach_distance_m']) + 0.005:.6f} - pih_rim(tcp)",
+        "    if d < 0.005:",
+        "      d = 0.005",
+        "    end",
+        '    textmsg("pih_drake: retracting along +z_H (m) ", d)',
+        "    movel(p[tcp[0] + d * pih_zh[0], tcp[1] + d * pih_zh[1], tcp[2] + d * pih_zh[2],"
+        f" tcp[3], tcp[4], tcp[5]], a={RETRACT_ACCEL_M_S2:g}, v={RETRACT_SPEED_M_S:g})",
+        "  end",
+    ]
+
+
+def _wrap(name: str, body: list[str], form: str) -> str:
+    if form not in FORMS:
+        raise ValueError(f"form must be one of {FORMS}, got {form!r}")
+    lines = [f"def {name}():", *body, "end"]
+    if form == "node":
+        lines.append(f"{name}()")
+    return "\n".join(lines) + "\n"
+
+
+def _popup_halt(message: str, title: str) -> list[str]:
+    return [f'    popup("{message}", "{title}", error=True, blocking=True)', "    halt"]
+
+
+def insertion_program(
+    data: dict,
+    form: str = "node",
+    ik: str = "controller",
+    retract: bool = True,
+    movej_speed: float = 0.25,
+    movej_accel: float = 0.5,
+    warning: str | None = None,
+) -> str:
+    """The guarded insertion program of an export's data (see the module docstring)."""
+    if ik not in ("controller", "nominal"):
+        raise ValueError(f"ik must be 'controller' or 'nominal', got {ik!r}")
+    q, tcp, X_FT, X_TP = _data_arrays(data)
+    s, r, p = data["safety"], data["robot"], data["parameters"]
+    rate = float(data["rate_hz"])
+    kin = load_arm(data["cell"]["arm"])
+    decel = stop_decel(q, rate, kin, X_FT @ X_TP)
+    n_win = guard_window(int(s["force_window_samples"]), r["series"])
+    ideal = data["ideal_path"]
+    lift = fitting_lift_m(ideal["final_offset_m"], ideal["radial_clearance_m"])
+    opts = data.get("run_options", {"speed_scale": 1.0, "air_offset_m": 0.0})
+    servo = (
+        f"t={1.0 / rate:g}, lookahead_time={s['servoj_lookahead_s']:g}, gain={s['servoj_gain']:g}"
+    )
+    standoff = float(data["timing"]["approach_distance_m"]) / 2
+    joint_tol = min(float(s["start_tolerance_rad"]), math.radians(START_JOINT_TOL_DEG))
+    body = [
+        "  # Generated by pih_drake.robot.export: the paper's three-movement insertion (docs/robot.md).",
+        "  # Units: rad, s, m, kg, N. Joint angles = DH angles = controller angles.",
+        f"  # robot: {r['model']} ({r['series']}), one step per controller cycle at {rate:g} Hz;"
+        f" IK: {'the controller' if ik == 'controller' else 'nominal DH joints'}",
+        f"  # parameters: x={p['x_mm']:g} mm, theta={p['theta_deg']:g} deg, phi={p['phi_deg']:g}"
+        f" deg, y={p['y_mm']:g} mm; speed scale {opts['speed_scale']:g}, air offset"
+        f" {opts['air_offset_m'] * 1e3:g} mm",
+        f"  # duration {data['duration_s']:.4f} s, {len(q)} samples, IK branch {r['ik_branch_name']}",
+        f"  # FIXTURE: movement 3 runs {ideal['final_offset_m'] * 1e3:+.3f} mm off the bore axis"
+        f" (radial clearance {ideal['radial_clearance_m'] * 1e3:.3f} mm): the fitting must float",
+        f"  # up {lift * 1e3:.3f} mm on a compliant slide (as the simulated one does) for it to go in;",
+        "  # ideal parts "
+        + ("enter the bore." if ideal["ideal_parts_enter_bore"] else "hit the entry face!"),
+        *([f"  # {warning}"] if warning else []),
+        *_setup_lines(data),
+        f"  pih_tcp_start = {_pose(tcp[0])}",
+        f"  pih_q_start = {_vec(q[0])}",
+        f"  global pih_tcp_end = {_pose(tcp[-1])}",
+        f"  global pih_q_end = {_vec(q[-1])}",
+        f"  global pih_force_limit = {s['force_limit_N']:g}  # N, mean over {n_win} cycles",
+        f"  global pih_stop_a = {decel:g}  # rad/s^2: the pipe end stops within 1 mm",
+        f"  global pih_ik_tol = {IK_BRANCH_TOL_RAD:g}",
+        "  # --- start check 1: the pipe's rim outside the approach stand-off",
+        "  pih_tcp = get_actual_tcp_pose()",
+        f"  if pih_rim(pih_tcp) < {standoff:.6f}:",
+        '    textmsg("pih_drake: start check failed, rim in front of the entry (m) ", pih_rim(pih_tcp))',
+        *_popup_halt(
+            f"pih_drake: the pipe is in or near the bore (rim less than {standoff * 1e3:g} mm"
+            " in front of the entry). Run retract.script first.",
+            "pih_drake start check",
+        ),
+        "  end",
+        "  # --- start check 2: the TCP within the tolerance of the planned start (Base frame)",
+        "  pih_d = pose_trans(pose_inv(pih_tcp_start), pih_tcp)",
+        "  pih_dist = norm([pih_d[0], pih_d[1], pih_d[2]])",
+        "  pih_ang = norm([pih_d[3], pih_d[4], pih_d[5]])",
+        f"  if pih_dist > {START_POSITION_TOL_M:g} or pih_ang > {math.radians(START_ANGLE_TOL_DEG):.8f}:",
+        '    textmsg("pih_drake: start check failed, TCP from the start (m, rad) ", [pih_dist, pih_ang])',
+        *_popup_halt(
+            f"pih_drake: the TCP is more than {START_POSITION_TOL_M * 1e3:g} mm or"
+            f" {START_ANGLE_TOL_DEG:g} deg from the path start. Jog it to the start (see the log).",
+            "pih_drake start check",
+        ),
+        "  end",
+        "  # --- start check 3: each joint near the plan's start (its branch, no whole turn)",
+        "  pih_q = get_actual_joint_positions()",
+        f"  pih_tolerance = {joint_tol:.10f}  # {math.degrees(joint_tol):g} deg",
+        "  pih_j = 0",
+        "  while pih_j < 6:",
+        "    if norm(pih_q[pih_j] - pih_q_start[pih_j]) > pih_tolerance:",
+        '      textmsg("pih_drake: start check failed, joint (0-based) ", pih_j)',
+        '      popup("pih_drake: a joint is off the path start or its branch.", "pih_drake start'
+        ' check", error=True, blocking=True)',
+        "      halt",
+        "    end",
+        "    pih_j = pih_j + 1",
+        "  end",
+        '  textmsg("pih_drake: start check passed")',
+    ]
+    if ik == "controller":
+        body.append("  pih_q_start = get_inverse_kin(pih_tcp_start, qnear=pih_q_start)")
+    body.append(f"  movej(pih_q_start, a={movej_accel:g}, v={movej_speed:g})")
+    if r["series"] == "e-Series":
+        body += ["  sleep(0.5)", "  zero_ftsensor()  # tare the force-torque sensor at rest"]
+    body += [
+        "  # --- force baseline: the mean TCP force at rest in free space, subtracted by the guard",
+        "  global pih_f0 = [0.0, 0.0, 0.0]",
+        "  pih_i = 0",
+        f"  while pih_i < {BASELINE_CYCLES}:",
+        "    pih_f = get_tcp_force()",
+        "    pih_f0 = [pih_f0[0] + pih_f[0], pih_f0[1] + pih_f[1], pih_f0[2] + pih_f[2]]",
+        "    pih_i = pih_i + 1",
+        "    sync()",
+        "  end",
+        f"  pih_f0 = [pih_f0[0] / {BASELINE_CYCLES}, pih_f0[1] / {BASELINE_CYCLES},"
+        f" pih_f0[2] / {BASELINE_CYCLES}]",
+        "  global pih_force_exceeded = False",
+        "  global pih_force_mean = 0.0",
+        "  global pih_stream_done = False",
+        "  global pih_ik_bad = False",
+        "  # --- force guard: mean |TCP force - baseline| over the window, every controller cycle",
+        "  thread pih_force_guard():",
+        f"    buf = {[0.0] * n_win}",
+        "    k = 0",
+        "    while True:",
+        "      f = get_tcp_force()",
+        "      fx = f[0] - pih_f0[0]",
+        "      fy = f[1] - pih_f0[1]",
+        "      fz = f[2] - pih_f0[2]",
+        "      buf[k] = sqrt(fx * fx + fy * fy + fz * fz)",
+        "      k = k + 1",
+        f"      if k >= {n_win}:",
+        "        k = 0",
+        "      end",
+        "      total = 0.0",
+        "      i = 0",
+        f"      while i < {n_win}:",
+        "        total = total + buf[i]",
+        "        i = i + 1",
+        "      end",
+        f"      pih_force_mean = total / {n_win}",
+        "      if pih_force_mean > pih_force_limit:",
+        "        pih_force_exceeded = True",
+        "      end",
+        "      sync()",
+        "    end",
+        "  end",
+    ]
+    if ik == "controller":
+        body += [
+            "  # one step: the controller's calibrated IK of the planned TCP pose, near the nominal joints",
+            "  def pih_step(pose, qn):",
+            "    q = get_inverse_kin(pose, qnear=qn)",
+            "    j = 0",
+            "    while j < 6:",
+            "      if norm(q[j] - qn[j]) > pih_ik_tol:",
+            "        pih_ik_bad = True",
+            "      end",
+            "      j = j + 1",
+            "    end",
+            "    if pih_ik_bad:",
+            "      while True:",
+            "        sync()",
+            "      end",
+            "    end",
+            f"    servoj(q, {servo})",
+            "  end",
+        ]
+    body += ["  # --- the path: one step per controller cycle", "  thread pih_stream():"]
+    names = [g["name"] for g in data["segments"]]
+    ends = np.array([g["t_end"] for g in data["segments"]], dtype=float)
+    times = np.array(data["times"], dtype=float)
+    current = -1
+    for i in range(1, len(q)):
+        seg = min(int(np.searchsorted(ends, times[i], side="left")), len(names) - 1)
+        if seg != current:
+            current = seg
+            body.append(f'    textmsg("pih_drake: movement {seg + 1} ({names[seg]})")')
+        if ik == "controller":
+            body.append(f"    pih_step({_pose(tcp[i])}, {_vec(q[i])})")
+        else:
+            body.append(f"    servoj({_vec(q[i])}, {servo})")
+    hold = (
+        "pih_step(pih_tcp_end, pih_q_end)" if ik == "controller" else f"servoj(pih_q_end, {servo})"
+    )
+    body += [
+        "    # hold the last sample for the lookahead time, so the robot reaches it",
+        "    h = 0",
+        f"    while h < {int(s['hold_samples'])}:",
+        f"      {hold}",
+        "      h = h + 1",
+        "    end",
+        "    pih_stream_done = True",
+        "  end",
+        "  pih_guard = run pih_force_guard()",
+        "  pih_motion = run pih_stream()",
+        "  while not pih_stream_done and not pih_force_exceeded and not pih_ik_bad:",
+        "    sync()",
+        "  end",
+        "  if pih_force_exceeded:",
+        "    kill pih_motion",
+        "    stopj(pih_stop_a)",
+        "    kill pih_guard",
+        '    textmsg("pih_drake: FORCE GUARD stopped the motion, mean TCP force (N) ", pih_force_mean)',
+        '    textmsg("pih_drake: TCP pose at the stop ", get_actual_tcp_pose())',
+        *(["    pih_retract()"] if retract else []),
+        f'    popup("pih_drake: the TCP force exceeded {s["force_limit_N"]:g} N; the motion was'
+        f' stopped{" and retracted along +z_H" if retract else ""}.", "pih_drake force guard",'
+        " error=True, blocking=True)",
+        "    halt",
+        "  end",
+        "  if pih_ik_bad:",
+        "    kill pih_motion",
+        "    stopj(pih_stop_a)",
+        "    kill pih_guard",
+        '    textmsg("pih_drake: the controller IK left the plan branch at ", get_actual_tcp_pose())',
+        *_popup_halt(
+            "pih_drake: the controller IK solution left the plan branch; stopped.",
+            "pih_drake IK",
+        ),
+        "  end",
+        "  join pih_motion",
+        "  kill pih_guard",
+        "  stopj(pih_stop_a)",
+        "  pih_tcp = get_actual_tcp_pose()",
+        '  textmsg("pih_drake: final TCP pose, actual ", pih_tcp)',
+        '  textmsg("pih_drake: final TCP pose, planned ", pih_tcp_end)',
+        '  textmsg("pih_drake: final TCP position error (m) ", pose_dist(pih_tcp, pih_tcp_end))',
+        '  textmsg("pih_drake: insertion done")',
+    ]
+    return _wrap("pih_insertion", body, form)
+
+
+def retract_program(data: dict, form: str = "node") -> str:
+    """``retract.script``: the TCP straight out along +z_H to the approach stand-off."""
+    body = [
+        "  # Generated by pih_drake.robot.export: back the pipe straight out of the fitting along",
+        "  # +z_H (after a stop mid-insertion, or when the start check finds it near the bore).",
+        *_setup_lines(data),
+        "  pih_retract()",
+        '  textmsg("pih_drake: retracted")',
+    ]
+    return _wrap("pih_retract_program", body, form)
+
+
+# --- reading a program back ----------------------------------------------------------------
+_NUMS = r"([^\]]*)"
+_STEP = re.compile(rf"^\s*pih_step\(p\[{_NUMS}\], \[{_NUMS}\]\)")
+_SERVOJ = re.compile(rf"^\s*servoj\(\[{_NUMS}\],\s*t=([0-9.eE+-]+)")
+_START = re.compile(rf"^\s*pih_q_start = \[{_NUMS}\]")
+_TCP_START = re.compile(rf"^\s*pih_tcp_start = p\[{_NUMS}\]")
+_RATE = re.compile(r"one step per controller cycle at ([0-9.]+) Hz")
+
+
+def parse_program(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(times, q, tcp)`` of a program by ``insertion_program``: the joints (the nominal ones,
+    the controller's qnear) and TCP pose vectors (NaN for a nominal-IK program) per sample.
+
+    ``pih_q_start`` / ``pih_tcp_start`` are the sample at t = 0; each step adds 1 / rate.
+    """
+
+    def nums(s):
+        return [float(v) for v in s.split(",")]
+
+    rate = float(_RATE.search(text).group(1))
+    qs, tcps = [], []
+    for line in text.splitlines():
+        m = _TCP_START.match(line)
+        if m:
+            tcps = [nums(m.group(1))]
+            continue
+        m = _START.match(line)
+        if m:
+            qs = [nums(m.group(1))]
+            continue
+        m = _STEP.match(line)
+        if m:
+            tcps.append(nums(m.group(1)))
+            qs.append(nums(m.group(2)))
+            continue
+        m = _SERVOJ.match(line)
+        if m:
+            qs.append(nums(m.group(1)))
+            tcps.append([math.nan] * 6)
+    return np.arange(len(qs)) / rate, np.array(qs), np.array(tcps)

@@ -1,0 +1,140 @@
+"""The URScript programs in the forms UR runs them, the run options baked into an export, ROS 2."""
+
+import re
+
+import numpy as np
+import pytest
+import yaml
+
+from pih_drake.cell.kinematics import load_arm, pose_from_vector
+from pih_drake.cell.transforms import inv_pose
+from pih_drake.params import ActionParams
+from pih_drake.robot.export import build_export, main, to_json_data, to_urscript
+from pih_drake.robot.motion import stop_decel
+from pih_drake.robot.program import parse_program, retract_program
+from pih_drake.robot.ros2 import UR_JOINT_NAMES, ros2_trajectory_yaml
+
+P = ActionParams(0.0, 10.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def ex():
+    return build_export(P)
+
+
+def _top_level(text):
+    """The statements outside any block, and the block depth at the end."""
+    depth, outside = 0, []
+    for raw in text.splitlines():
+        line = re.sub(r'"[^"]*"', '""', raw.split("#")[0]).strip()
+        if not line:
+            continue
+        if depth == 0 and not re.match(r"def \w+\(\):$", line):
+            outside.append(line)
+        if re.match(r"(def|thread|if|while)\b.*:$", line):
+            depth += 1
+        elif line == "end":
+            depth -= 1
+    return outside, depth
+
+
+def test_the_script_node_file_defines_the_program_and_runs_it(ex):
+    text = to_urscript(ex, "node")
+    outside, depth = _top_level(text)
+    assert depth == 0 and outside == ["pih_insertion()"]  # inlined by PolyScope: it runs
+
+
+def test_the_secondary_interface_form_is_one_def_block_and_nothing_else(ex):
+    text = to_urscript(ex, "secondary")
+    outside, depth = _top_level(text)
+    assert depth == 0 and outside == []
+    lines = text.strip().splitlines()
+    assert lines[0] == "def pih_insertion():" and lines[-1] == "end"
+    assert text == to_urscript(ex, "node").removesuffix("pih_insertion()\n")
+
+
+def test_the_retract_program_moves_straight_out_along_the_bore_axis(ex):
+    text = retract_program(to_json_data(ex))
+    outside, depth = _top_level(text)
+    assert depth == 0 and outside == ["pih_retract_program()"]
+    z = ex.scenario.X_BH[:3, 2]
+    assert f"global pih_zh = [{', '.join(f'{v:.10f}' for v in z)}]" in text
+    assert re.search(r"movel\(p\[tcp\[0\] \+ d \* pih_zh\[0\].*a=0.1, v=0.005\)", text)
+
+
+def test_a_nominal_ik_program_streams_the_files_joints(ex):
+    nominal = build_export(P, program_ik="nominal")
+    text = to_urscript(nominal)
+    assert "get_inverse_kin" not in text
+    t, q, tcp = parse_program(text)
+    np.testing.assert_allclose(q, ex.q, atol=1e-9)
+    assert np.isnan(tcp[1:]).all()
+
+
+def test_the_program_stops_at_the_runners_deceleration(ex):
+    a = stop_decel(ex.q, ex.rate_hz, ex.kin, ex.scenario.X_FT @ ex.scenario.X_TP)
+    assert f"global pih_stop_a = {a:g}  # rad/s^2: the pipe end stops within 1 mm" in to_urscript(
+        ex
+    )
+
+
+def test_speed_scale_stretches_the_export_by_its_factor_along_the_same_poses(ex):
+    slow = build_export(P, speed_scale=0.5)
+    assert slow.path.duration == pytest.approx(2 * ex.path.duration, rel=1e-12)
+    # The pose at time t of the slow path is the full-speed path's at t / 2.
+    t = ex.times[::7]
+    np.testing.assert_allclose(slow.path.poses_at(2 * t), ex.path.poses_at(t), atol=1e-12)
+    assert to_json_data(slow)["run_options"] == {"speed_scale": 0.5, "air_offset_m": 0.0}
+    t_prog, q, _ = parse_program(to_urscript(slow))
+    assert len(t_prog) == len(slow.times) and t_prog[-1] >= slow.path.duration
+
+
+def test_air_offset_moves_every_tcp_pose_back_along_the_bore_axis(ex):
+    air = build_export(P, air_offset_mm=25.0)
+    d = air.joints.X_BT[:, :3, 3] - ex.joints.X_BT[:, :3, 3]
+    np.testing.assert_allclose(d, np.tile(0.025 * ex.scenario.X_BH[:3, 2], (len(d), 1)), atol=1e-9)
+    np.testing.assert_allclose(air.joints.X_BT[:, :3, :3], ex.joints.X_BT[:, :3, :3], atol=1e-12)
+    data = to_json_data(air)
+    np.testing.assert_allclose(data["cell"]["X_BH"], ex.scenario.X_BH)  # the taught hole
+    assert data["run_options"]["air_offset_m"] == 0.025
+    _, _, tcp = parse_program(to_urscript(air))
+    X_HP = inv_pose(ex.scenario.X_BH) @ pose_from_vector(tcp) @ ex.scenario.X_TP
+    assert X_HP[:, 2, 3].min() > 0.0  # in the air: the end face never reaches the entry plane
+
+
+def test_run_options_outside_their_ranges_are_refused_in_one_line(capsys, tmp_path):
+    for opt, value, msg in [("--speed-scale", "0", "--speed-scale must be in [0.01, 1]"),
+                            ("--speed-scale", "2", "--speed-scale must be in [0.01, 1]"),
+                            ("--air-offset-mm", "-1", "--air-offset-mm must be in [0, 200]")]:  # fmt: skip
+        rc = main(["--params", "0", "10", "0", opt, value, "--out", str(tmp_path / "x")])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.startswith(f"error: {msg}") and len(err.splitlines()) == 1, err
+        assert not (tmp_path / "x").exists()
+
+
+def test_the_export_states_the_fitting_lift_the_insertion_needs(capsys, tmp_path):
+    ex_lift = build_export(ActionParams(1.2, 12.0, 0.0))
+    data = to_json_data(ex_lift)
+    lift = data["ideal_path"]["final_offset_m"] - data["ideal_path"]["radial_clearance_m"]
+    assert lift > 0 and data["ideal_path"]["fitting_lift_m"] == pytest.approx(lift)
+    assert f"the fitting must float\n  # up {lift * 1e3:.3f} mm" in to_urscript(ex_lift)
+    assert main(["--params", "1.2", "12", "0", "--out", str(tmp_path / "f")]) == 0
+    err = capsys.readouterr().err
+    assert f"the fitting must float up {lift * 1e3:.3f} mm on a compliant slide" in err
+    names = sorted(p.name for p in (tmp_path / "f").iterdir())
+    assert {"insertion_secondary.script", "retract.script", "insertion_ros2.yaml"} <= set(names)
+
+
+def test_the_ros2_trajectory_is_the_joint_path_in_the_drivers_joint_order(ex):
+    goal = yaml.safe_load(ros2_trajectory_yaml(to_json_data(ex), tf_prefix="ur5_"))
+    traj = goal["trajectory"]
+    assert traj["joint_names"] == [f"ur5_{n}" for n in UR_JOINT_NAMES]
+    assert traj["joint_names"][0] == "ur5_shoulder_pan_joint"
+    pts = traj["points"]
+    assert len(pts) == len(ex.times) - 1  # the start (where the robot already is) left out
+    np.testing.assert_allclose([p["positions"] for p in pts], ex.q[1:], atol=1e-15)
+    t = [p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in pts]
+    np.testing.assert_allclose(t, ex.times[1:], atol=1e-9)
+    v = np.array([p["velocities"] for p in pts])
+    assert np.abs(v).max() <= load_arm("ur5").velocity.min() and np.all(v[-1] == 0)
+    assert all(0 <= p["time_from_start"]["nanosec"] < 1e9 for p in pts)
