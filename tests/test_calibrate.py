@@ -1,5 +1,7 @@
 """Calibration: a taught hole pose becomes the real cell's scenario, and its reach is checked."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -122,3 +124,51 @@ def test_rpy_of_a_matrix_is_exact_also_near_the_pitch_lock():
         p = rng.choice([rng.uniform(-90, 90), 90 - 10 ** rng.uniform(-12, -1), -90 + 1e-7, 90.0])
         R = rpy_matrix(np.radians([r, p, y]))
         np.testing.assert_allclose(rpy_matrix(np.radians(rpy_deg(R))), R, atol=1e-14)
+
+
+def _rz(deg):
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    X = np.eye(4)
+    X[:2, :2] = [[c, -s], [s, c]]
+    return X
+
+
+@pytest.mark.parametrize(
+    "turn, message",
+    [
+        # The tool's z taught the wrong way round: the bore axis points away from the robot.
+        (np.diag([-1.0, 1.0, -1.0, 1.0]), "the bore axis +z_H is 180.0 deg from the direction"),
+        # Taught about the wrong axis: x_H horizontal.
+        (_rz(90.0), "x_H is 90.0 deg from up (at most 15)"),
+    ],
+)
+def test_calibrate_refuses_an_implausible_hole_pose_in_one_line(tmp_path, capsys, turn, message):
+    X_BH = load_scenario().X_BH @ turn
+    text = "p[" + ", ".join(repr(float(v)) for v in pose_vector(X_BH)) + "]"
+    out = tmp_path / "cell.yaml"
+    assert main(["calibrate", "--hole-pose", text, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: --hole-pose: {message}") and err.count("\n") == 1, err
+    assert "--any-orientation" in err and not out.exists()
+    study = tmp_path / "study.yaml"
+    study.write_text("grid:\n  axes:\n    - {name: x_mm, lo: 0.0, hi: 0.0, steps: 1}\n"
+                     "    - {name: theta_deg, lo: 5.0, hi: 5.0, steps: 1}\n"
+                     "    - {name: phi_deg, lo: 0.0, hi: 0.0, steps: 1}\n")  # fmt: skip
+    rc = main(["calibrate", "--hole-pose", text, "--any-orientation", "--config", str(study),
+               "--out", str(out)])  # fmt: skip
+    assert rc in (0, 1) and out.is_file()
+
+
+def test_calibrate_reports_the_reach_and_the_joint_margins_at_the_hole(tmp_path, capsys):
+    study = tmp_path / "study.yaml"
+    study.write_text("grid:\n  axes:\n    - {name: x_mm, lo: 0.0, hi: 0.0, steps: 1}\n"
+                     "    - {name: theta_deg, lo: 5.0, hi: 5.0, steps: 1}\n"
+                     "    - {name: phi_deg, lo: 0.0, hi: 0.0, steps: 1}\n")  # fmt: skip
+    text = "p[0.65, 0.0, 0.2, 0.0, -1.5707963, 0.0]"
+    assert main(["calibrate", "--hole-pose", text, "--config", str(study),
+                 "--out", str(tmp_path / "c.yaml")]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    m = re.search(r"reach: the flange at the hole is ([0-9.]+) m from the shoulder \(rated reach "
+                  r"0.85 m\); joint margins there: smallest (\d+) deg", err)  # fmt: skip
+    assert m, err
+    assert 0.3 < float(m.group(1)) < 0.85 and int(m.group(2)) > 90

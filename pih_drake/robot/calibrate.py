@@ -36,8 +36,18 @@ from pathlib import Path
 
 import numpy as np
 
-from pih_drake.cell.kinematics import ARM_NAMES, KinematicsError, pose_from_vector, pose_vector
+from pih_drake.cell.kinematics import (
+    ARM_NAMES,
+    BRANCH_NAMES,
+    DEFAULT_BRANCH,
+    KinematicsError,
+    ik_branch,
+    load_arm,
+    pose_from_vector,
+    pose_vector,
+)
 from pih_drake.cell.scenario import Pose, Scenario, load_scenario
+from pih_drake.cell.transforms import inv_pose
 from pih_drake.config import ConfigError, to_dict
 from pih_drake.params import ParameterGrid
 from pih_drake.trajectory.movements import joint_path, plan_insertion
@@ -101,6 +111,67 @@ def cell_scenario(hole_pose, arm: str | None = None, base: Scenario | None = Non
     return replace(sc, arm=arm or sc.arm, poses=poses)
 
 
+#: A plausible taught hole: the bore axis +z_H within this of the horizontal direction from
+#: the hole to the base's axis (the pipe arrives from the robot's side), ...
+AXIS_TO_BASE_MAX_DEG = 60.0
+#: ... and x_H within this of up (the scenario's world up, in the base), unless
+#: ``--any-orientation``: the trajectory's x_H is "world up" (docs/trajectory.md).
+X_UP_MAX_DEG = 15.0
+
+
+def _angle_deg(u, v) -> float:
+    c = float(np.dot(u, v) / (np.linalg.norm(u) * np.linalg.norm(v)))
+    return math.degrees(math.acos(min(max(c, -1.0), 1.0)))
+
+
+def implausible_hole(hole_pose, base: Scenario) -> str | None:
+    """Why a taught hole pose (UR vector of X_BH) is implausible, or None.
+
+    The bore axis must point from the hole towards the robot (a pose taught with the tool's
+    z the wrong way round points it away) and x_H must point up (a pose taught about the
+    wrong axis has it horizontal).
+    """
+    X_BH = pose_from_vector(np.asarray(hole_pose, dtype=float))
+    to_base = -X_BH[:3, 3].copy()
+    to_base[2] = 0.0
+    if np.linalg.norm(to_base) < 1e-6:
+        return "--hole-pose: the hole is on the base's axis; the pipe cannot arrive from the robot"
+    a = _angle_deg(X_BH[:3, 2], to_base)
+    if a > AXIS_TO_BASE_MAX_DEG:
+        return (
+            f"--hole-pose: the bore axis +z_H is {a:.1f} deg from the direction to the robot's base"
+            f" (at most {AXIS_TO_BASE_MAX_DEG:g}): it points away from the robot; teach +z_H out of"
+            " the bore towards the robot (--any-orientation to accept it)"
+        )
+    up_B = base.poses.X_WB.matrix()[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    u = _angle_deg(X_BH[:3, 0], up_B)
+    if u > X_UP_MAX_DEG:
+        return (
+            f"--hole-pose: x_H is {u:.1f} deg from up (at most {X_UP_MAX_DEG:g}): teach x_H up"
+            " (--any-orientation to accept it)"
+        )
+    return None
+
+
+def reach_report(scenario: Scenario) -> str:
+    """The reach and the joint margins at the hole (the pipe coaxial at the entry, one line)."""
+    kin = load_arm(scenario.arm)
+    X_HP = _X_PH_ALIGNED  # its own inverse: the aligned pipe at the entry, P in H
+    X_BF = scenario.X_BH @ X_HP @ inv_pose(scenario.X_TP) @ inv_pose(scenario.X_FT)
+    shoulder = np.array([0.0, 0.0, kin.d[0]])
+    dist = float(np.linalg.norm(X_BF[:3, 3] - shoulder))
+    q, ok = ik_branch(X_BF, DEFAULT_BRANCH, kin)
+    head = f"reach: the flange at the hole is {dist:.3f} m from the shoulder (rated reach {kin.reach_m:g} m)"
+    if not ok:
+        return head + f"; no IK solution there on branch {BRANCH_NAMES[DEFAULT_BRANCH]}"
+    margin = np.minimum(q - kin.lower, kin.upper - q)
+    j = int(np.argmin(margin))
+    return head + (
+        f"; joint margins there: smallest {math.degrees(margin[j]):.0f} deg (joint {j + 1}),"
+        f" joints {np.round(np.degrees(q), 1).tolist()} deg"
+    )
+
+
 def unreachable_points(scenario: Scenario, grid: ParameterGrid) -> list[tuple[int, str]]:
     """Grid points the exporter cannot solve in ``scenario``: ``[(index, reason), ...]``."""
     bad = []
@@ -137,6 +208,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", metavar="FILE", help="base scenario (default: the default cell)")
     p.add_argument("--config", metavar="FILE", help="study YAML whose grid is checked (paper)")
     p.add_argument("--out", metavar="FILE", default="cell_scenario.yaml", help="scenario to write")
+    p.add_argument(
+        "--any-orientation",
+        action="store_true",
+        help="accept a bore axis away from the robot or an x_H not up (unusual fixtures)",
+    )
 
 
 def run(args: argparse.Namespace, grid: ParameterGrid | None = None) -> int:
@@ -152,6 +228,10 @@ def run(args: argparse.Namespace, grid: ParameterGrid | None = None) -> int:
         hole = hole_from_tcp(parse_ur_pose(args.tcp_at_hole, "--tcp-at-hole"), base)
         taught = "p[" + ", ".join(repr(float(v)) for v in hole) + "]"
         taught += f" (from --tcp-at-hole {args.tcp_at_hole.strip()})"
+    if not getattr(args, "any_orientation", False):
+        why = implausible_hole(hole, base)
+        if why:
+            raise ConfigError(why)
     out = Path(args.out)
     if out.exists() and out.is_dir():
         raise ConfigError(f"--out: {out} is a folder; give a file name")
@@ -166,6 +246,7 @@ def run(args: argparse.Namespace, grid: ParameterGrid | None = None) -> int:
     print(
         f"wrote {out} (arm {sc.arm}, hole at {np.round(hole[:3], 4).tolist()} m)", file=sys.stderr
     )
+    print(reach_report(sc), file=sys.stderr)
     if not bad:
         print(f"all {len(grid)} grid points reachable on one IK branch", file=sys.stderr)
         return 0
