@@ -226,6 +226,12 @@ import pih_drake.trajectory.movements, pih_drake.cell.kinematics, pih_drake.robo
 from pih_drake.robot.export import build_export, to_urscript
 from pih_drake.params import ActionParams
 assert to_urscript(build_export(ActionParams(0.0, 10.0, 0.0))).startswith('def pih_insertion')
+import contextlib, io
+from pih_drake.robot.export import main
+err = io.StringIO()
+with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    assert main(['--params', '0', '10', '0', '--format', 'urscript']) == 0
+assert 'collision check skipped (pydrake is not installed)' in err.getvalue(), err.getvalue()
 print('ok')
 """
     r = subprocess.run(

@@ -44,6 +44,7 @@ from pih_drake.cell.kinematics import (
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
 from pih_drake.config import ConfigError, load_yaml, to_dict
 from pih_drake.params import ActionParams, ParameterError
+from pih_drake.robot.collision import export_collision_problem
 from pih_drake.robot.motion import (
     air_scenario,
     check_run_options,
@@ -521,9 +522,12 @@ def run(
         ex = build_export(params, sc, tm, rate_hz=args.rate, speed_scale=args.speed_scale,
                           air_offset_mm=args.air_offset_mm, program_ik=args.program_ik,
                           retract=not args.no_retract)  # fmt: skip
-        validate_export_data(
-            to_json_data(ex), load_force_guard().limit_N
-        )  # the runner refuses what this would refuse
+        # Refuse to write what the runner would refuse to run (robot/validate.py).
+        validate_export_data(to_json_data(ex), load_force_guard().limit_N)
+        # Refuse a path on which the arm, gripper or pipe hits the cell (robot/collision.py).
+        clash, note = export_collision_problem(ex)
+        if clash:
+            raise ConfigError(clash)
         out = args.out
         if args.format == "folder":
             out = out or folder or default_folder(params)
@@ -536,6 +540,8 @@ def run(
     if warn:
         print(warn, file=sys.stderr)
     print(fixture_note(ex), file=sys.stderr)
+    if note:
+        print(note, file=sys.stderr)
     if args.format == "folder":
         scenario_name = str(args.scenario or scenario or "models/default_scenario.yaml")
         for f in write_folder(ex, out, {"scenario": scenario_name, **(info or {})}):
