@@ -138,3 +138,16 @@ def test_the_ros2_trajectory_is_the_joint_path_in_the_drivers_joint_order(ex):
     v = np.array([p["velocities"] for p in pts])
     assert np.abs(v).max() <= load_arm("ur5").velocity.min() and np.all(v[-1] == 0)
     assert all(0 <= p["time_from_start"]["nanosec"] < 1e9 for p in pts)
+
+
+def test_the_stop_deceleration_is_the_least_that_keeps_the_pipe_end_within_a_millimetre(ex):
+    from pih_drake.robot.motion import stop_travel_m
+
+    X_FP = ex.scenario.X_FT @ ex.scenario.X_TP
+    a = stop_decel(ex.q, ex.rate_hz, ex.kin, X_FP)
+    assert stop_travel_m(ex.q, ex.rate_hz, a, ex.kin, X_FP).max() <= 1e-3
+    assert stop_travel_m(ex.q, ex.rate_hz, a - 1, ex.kin, X_FP).max() > 1e-3
+    # stopj(4), the old stop: several millimetres during the rotation, where the wrist is fast.
+    travel4 = stop_travel_m(ex.q, ex.rate_hz, 4.0, ex.kin, X_FP)
+    rot = ex.path.segment_index(ex.times) == 1
+    assert travel4[rot].max() > 5e-3 > travel4[~rot].max()

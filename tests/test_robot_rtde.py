@@ -166,7 +166,9 @@ def test_retract_moves_straight_out_along_the_bore_axis(folder, capsys):
 
 
 # --- stop and retract -----------------------------------------------------------------------
-def test_a_force_trip_stops_within_a_millimetre_and_retracts_out_of_the_fitting(folder, tmp_path):
+def test_a_force_trip_stops_at_the_computed_deceleration_and_retracts_out_of_the_fitting(
+    folder, tmp_path
+):
     ex = load_export(folder)
     # A wall across the bore 5 mm past the entry, 20 N/mm.
     c = _controller(ex, wall_z_H_m=-0.005)

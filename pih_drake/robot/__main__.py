@@ -19,6 +19,7 @@ import ipaddress
 import sys
 from pathlib import Path
 
+from pih_drake.robot.motion import add_run_option_arguments
 from pih_drake.robot.stream import (
     ExportFileError,
     RunOptions,
@@ -37,10 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", required=True, help="the controller's IP address")
     p.add_argument("--dry-run", action="store_true", help="check and log, but send no motion")
     p.add_argument("--log", type=Path, default=None, help="CSV log (default EXPORT_DIR/run.csv)")
-    p.add_argument("--speed-scale", type=float, default=1.0, metavar="S",
-                   help="0 < S <= 1: the path 1/S times slower (default 1)")  # fmt: skip
-    p.add_argument("--air-offset-mm", type=float, default=0.0, metavar="D",
-                   help="run the whole path D mm back along +z_H, in the air (default 0)")  # fmt: skip
+    add_run_option_arguments(p)
     p.add_argument("--force-limit", type=float, default=None, metavar="N",
                    help="force guard limit, N (default and maximum: the study's)")  # fmt: skip
     p.add_argument("--no-retract", action="store_true",

@@ -12,11 +12,14 @@ joint-speed checks. The export carries the safety settings of the real cell: the
 tolerance, the force guard (the simulator's own force limit over its window,
 models/default_sim.yaml) and the payload (gripper + pipe, from the models).
 
-URScript (``to_urscript``): set_tcp, set_payload, a start check of the actual joints against
-the path's first sample (popup and halt if any joint is off by more than the tolerance or
-would turn more than 180 deg), a slow movej to the start, then the servoj stream in a thread
-watched by a force-guard thread, the last sample held for the lookahead time, and textmsg
-lines with the final TCP pose against the plan. docs/robot.md walks through running it.
+URScript (``to_urscript``, written by robot/program.py from the JSON data): set_tcp,
+set_payload, a start check (the pipe outside the approach stand-off, the TCP within 1 mm and
+1 deg of the start, the joints on the plan's branch), a slow movej to the start, then one
+step per cycle (the controller's get_inverse_kin of the planned TCP pose, servoj) in a
+thread watched by a force-guard thread, a stop that keeps the pipe end within 1 mm and a
+retract along +z_H, and textmsg lines with the final TCP pose against the plan. Before
+anything is written the export is validated (robot/validate.py) and, with pydrake, checked
+for collisions with the cell (robot/collision.py). docs/robot.md walks through running it.
 Pure Python: no pydrake, matplotlib or scipy import.
 """
 
@@ -46,6 +49,7 @@ from pih_drake.config import ConfigError, load_yaml, to_dict
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.robot.collision import export_collision_problem
 from pih_drake.robot.motion import (
+    add_run_option_arguments,
     air_scenario,
     check_run_options,
     fitting_lift_m,
@@ -485,10 +489,7 @@ def add_arguments(parser: argparse.ArgumentParser, params_required: bool = True)
         "urscript / json: that one text to --out FILE or stdout",
     )
     parser.add_argument("--out", type=Path, default=None, help="output folder (or file)")
-    parser.add_argument("--speed-scale", type=float, default=1.0, metavar="S",
-                        help="0 < S <= 1: the path 1/S times slower (default 1)")  # fmt: skip
-    parser.add_argument("--air-offset-mm", type=float, default=0.0, metavar="D",
-                        help="the whole path D mm back along +z_H, in the air (default 0)")  # fmt: skip
+    add_run_option_arguments(parser)
     parser.add_argument("--program-ik", choices=("controller", "nominal"), default="controller",
                         help="the program's joints: the controller's get_inverse_kin of the "
                         "planned TCP poses (default) or the nominal DH joints")  # fmt: skip

@@ -40,6 +40,14 @@ SPEED_SCALE_MIN = 0.01
 AIR_OFFSET_MAX_MM = 200.0
 
 
+def add_run_option_arguments(parser) -> None:
+    """``--speed-scale`` and ``--air-offset-mm`` (the exporter's and the runner's)."""
+    parser.add_argument("--speed-scale", type=float, default=1.0, metavar="S",
+                        help="0 < S <= 1: the path 1/S times slower (default 1)")  # fmt: skip
+    parser.add_argument("--air-offset-mm", type=float, default=0.0, metavar="D",
+                        help="the whole path D mm back along +z_H, in the air (default 0)")  # fmt: skip
+
+
 def check_run_options(speed_scale: float, air_offset_mm: float) -> None:
     """Refuse a speed scale outside (0, 1] or an air offset outside [0, 200] mm (one line)."""
     if not (math.isfinite(speed_scale) and SPEED_SCALE_MIN <= speed_scale <= 1.0):
@@ -200,6 +208,11 @@ def fitting_lift_m(final_offset_m: float, radial_clearance_m: float) -> float:
     radial clearance off its axis, the rest the (compliantly mounted) fitting must rise.
     """
     return max(final_offset_m - radial_clearance_m, 0.0)
+
+
+#: The controller's IK may differ from the nominal joints by calibration (mrad); more than
+#: this on any joint is another branch or a wrong hole (the runner and the program).
+IK_BRANCH_TOL_RAD = 0.05
 
 
 # --- the start check and the retract --------------------------------------------------------

@@ -38,6 +38,7 @@ import numpy as np
 from pih_drake.cell.kinematics import load_arm, pose_vector
 from pih_drake.robot.motion import (
     BASELINE_CYCLES,
+    IK_BRANCH_TOL_RAD,
     RETRACT_ACCEL_M_S2,
     RETRACT_SPEED_M_S,
     START_ANGLE_TOL_DEG,
@@ -48,9 +49,6 @@ from pih_drake.robot.motion import (
     stop_decel,
 )
 
-#: The controller's IK may differ from the nominal joints by calibration (mrad); more than
-#: this on any joint is another branch (the same bound as the RTDE runner's).
-IK_BRANCH_TOL_RAD = 0.05
 FORMS = ("node", "secondary")
 
 

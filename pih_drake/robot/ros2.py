@@ -24,15 +24,10 @@ import math
 
 import numpy as np
 
-#: ur_robot_driver's joint names, in its order (= the controller's joints 1-6).
-UR_JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
+from pih_drake.cell.kinematics import JOINT_NAMES
+
+#: ur_robot_driver's joint names, in its order (= the controller's joints 1-6, DH order).
+UR_JOINT_NAMES = JOINT_NAMES
 
 
 def _duration(t: float) -> str:

@@ -61,6 +61,7 @@ from pih_drake.robot.export import (
 )
 from pih_drake.robot.motion import (
     BASELINE_CYCLES,
+    IK_BRANCH_TOL_RAD,
     RETRACT_ACCEL_M_S2,
     RETRACT_SPEED_M_S,
     START_JOINT_TOL_DEG,
@@ -229,11 +230,6 @@ class CommandPath:
     X_BT: np.ndarray  # (N, 4, 4) planned TCP poses in the base (taught hole frame)
     tcp_vectors: np.ndarray  # (N, 6) the same as UR pose vectors
     q_nominal: np.ndarray  # (N, 6) nominal DH joints on the export's branch
-
-
-#: The controller's IK may differ from the nominal joints by calibration (mrad); more than
-#: this on any joint is another branch or a wrong hole.
-IK_BRANCH_TOL_RAD = 0.05
 
 
 def command_path(ex: LoadedExport, opts: RunOptions) -> CommandPath:

@@ -196,6 +196,9 @@ def _validate_safety(data: dict, rate: float, kin, force_limit_max_N: float) -> 
         raise UnsafeExportError(
             f"safety.payload_cog_in_F_m: must be 3 values within 1 m, got {cog}"
         )
+    if "run_options" in data:  # baked into the path by the exporter (robot/motion.py)
+        _num(data, "run_options.speed_scale", 0.0, 1.0, lo_open=True)
+        _num(data, "run_options.air_offset_m", 0.0, 0.2)
     look = _num(data, "safety.servoj_lookahead_s", *LOOKAHEAD_RANGE_S)
     _num(data, "safety.servoj_gain", *GAIN_RANGE)
     need = int(math.ceil(look * rate - 1e-9))
