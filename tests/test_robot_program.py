@@ -151,3 +151,22 @@ def test_the_stop_deceleration_is_the_least_that_keeps_the_pipe_end_within_a_mil
     travel4 = stop_travel_m(ex.q, ex.rate_hz, 4.0, ex.kin, X_FP)
     rot = ex.path.segment_index(ex.times) == 1
     assert travel4[rot].max() > 5e-3 > travel4[~rot].max()
+
+
+def test_threads_and_functions_assign_the_programs_globals_as_globals(ex):
+    text = to_urscript(ex)
+    declared = set(re.findall(r"^  global (\w+) =", text, flags=re.M))
+    assert {"pih_force_exceeded", "pih_ik_bad", "pih_stream_done", "pih_f0"} <= declared
+    inner, depth_stack = [], []
+    for raw in text.splitlines():
+        line = raw.split("#")[0].rstrip()
+        indent = len(line) - len(line.lstrip())
+        while depth_stack and indent <= depth_stack[-1]:
+            depth_stack.pop()
+        if re.match(r"\s*(def|thread) \w+\(", line) and indent > 0:
+            depth_stack.append(indent)
+        elif depth_stack:
+            m = re.match(r"\s*(global )?(\w+) = ", line)
+            if m and m.group(2) in declared:
+                inner.append((m.group(1) is not None, m.group(2)))
+    assert inner and all(g for g, _ in inner), [n for g, n in inner if not g]

@@ -22,7 +22,8 @@ than 0.05 rad from them stops the program: another branch) or, with ``ik="nomina
 nominal joints; a force-guard thread (mean |force - baseline| over the window against the
 limit); on a trip ``stopj`` at the deceleration that stops the pipe end within 1 mm
 (``motion.stop_decel``), the stop pose and force logged, a slow retract along +z_H out of
-the fitting (unless ``retract=False``); final pose lines.
+the fitting (unless ``retract=False``); final pose lines. Threads and functions assign the
+program's globals with ``global name = value``, as PolyScope's own generated scripts do.
 
 ``retract_program(data)`` is the pendant's way out: the TCP straight out along +z_H until the
 pipe's rim is back at the approach stand-off. Pure Python (robot side).
@@ -85,7 +86,8 @@ def _setup_lines(data: dict) -> list[str]:
         "  # how far the pipe's end-face rim is in front of the entry plane (z_H of its lowest point)",
         "  def pih_rim(tcp):",
         "    hp = pose_trans(pose_inv(pih_hole), pose_trans(tcp, pih_tp))",
-        "    az = pose_trans(hp, p[0, 0, 1, 0, 0, 0])[2] - hp[2]",
+        "    tip = pose_trans(hp, p[0, 0, 1, 0, 0, 0])  # 1 m along the pipe axis",
+        "    az = tip[2] - hp[2]",
         "    s = 1 - az * az",
         "    if s < 0:",
         "      s = 0",
@@ -246,9 +248,9 @@ def insertion_program(
         "        total = total + buf[i]",
         "        i = i + 1",
         "      end",
-        f"      pih_force_mean = total / {n_win}",
+        f"      global pih_force_mean = total / {n_win}",
         "      if pih_force_mean > pih_force_limit:",
-        "        pih_force_exceeded = True",
+        "        global pih_force_exceeded = True",
         "      end",
         "      sync()",
         "    end",
@@ -262,7 +264,7 @@ def insertion_program(
             "    j = 0",
             "    while j < 6:",
             "      if norm(q[j] - qn[j]) > pih_ik_tol:",
-            "        pih_ik_bad = True",
+            "        global pih_ik_bad = True",
             "      end",
             "      j = j + 1",
             "    end",
@@ -298,7 +300,7 @@ def insertion_program(
         f"      {hold}",
         "      h = h + 1",
         "    end",
-        "    pih_stream_done = True",
+        "    global pih_stream_done = True",
         "  end",
         "  pih_guard = run pih_force_guard()",
         "  pih_motion = run pih_stream()",
