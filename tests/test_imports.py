@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "pih_drake"
 # The layers, lowest first: a module may import its own layer and the layers below it.
 # The foundation (config, resources, params) is layer 0.
 LAYERS = ["cell", "trajectory", "sim", "robot", "learning", "study"]
-FOUNDATION = {"config", "resources", "params"}
+FOUNDATION = {"config", "resources", "params", "files"}
 
 
 def _module_name(path: Path) -> str:

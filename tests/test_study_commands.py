@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
+from pih_drake.files import atomic_write_text
 from pih_drake.study.__main__ import main
 from pih_drake.study.config import load_study
-from pih_drake.study.rundir import RunDir, SampleLog, atomic_write_text
+from pih_drake.study.rundir import RunDir, SampleLog
 
 FAST = ["--executor", "inline", "--no-progress"]
 

@@ -24,7 +24,6 @@ fitting slide, and the two grasp-offset joints (locked). ``prepare_context`` doe
 from __future__ import annotations
 
 import hashlib
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +60,7 @@ from pih_drake.cell.kinematics import JOINT_NAMES, load_arm
 from pih_drake.cell.models import PART_FILES, part_model_texts
 from pih_drake.cell.scenario import Scenario, load_scenario
 from pih_drake.config import ConfigError
+from pih_drake.files import atomic_write_files
 from pih_drake.resources import MODELS_DIR
 
 #: Arm joint names in DH order (q = DH theta).
@@ -149,10 +149,7 @@ def _part_model_dir(scenario: Scenario) -> Path:
     out = Path(tempfile.gettempdir()) / f"pih_drake_parts_{key}"
     if not holds(out):  # workers of one study may get here at once: write whole files only
         out.mkdir(exist_ok=True)
-        for name, text in texts.items():
-            tmp = out / f".{name}.{os.getpid()}"
-            tmp.write_text(text)
-            os.replace(tmp, out / name)
+        atomic_write_files({out / name: text for name, text in texts.items()})
     return out
 
 

@@ -39,6 +39,7 @@ import numpy as np
 from pih_drake.cell.kinematics import ARM_NAMES, KinematicsError, pose_from_vector, pose_vector
 from pih_drake.cell.scenario import Pose, Scenario, load_scenario
 from pih_drake.config import ConfigError, to_dict
+from pih_drake.files import atomic_write_text
 from pih_drake.params import ParameterGrid
 from pih_drake.trajectory.movements import joint_path, plan_insertion
 
@@ -160,9 +161,7 @@ def run(args: argparse.Namespace, grid: ParameterGrid | None = None) -> int:
     grid = grid if grid is not None else ParameterGrid.paper()
     sc = cell_scenario(hole, args.arm, base)
     bad = unreachable_points(sc, grid)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(scenario_yaml(sc, taught))
-    tmp.replace(out)
+    atomic_write_text(out, scenario_yaml(sc, taught))
     print(
         f"wrote {out} (arm {sc.arm}, hole at {np.round(hole[:3], 4).tolist()} m)", file=sys.stderr
     )

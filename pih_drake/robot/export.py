@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import sys
 import xml.etree.ElementTree as ET
@@ -44,6 +43,7 @@ from pih_drake.cell.kinematics import (
 )
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
 from pih_drake.config import ConfigError, load_yaml, to_dict
+from pih_drake.files import atomic_write_files
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.trajectory.movements import (
     InsertionPath,
@@ -563,16 +563,8 @@ def write_folder(ex: InsertionExport, folder: str | Path, info: dict | None = No
         "insertion.script": to_urscript(ex),
         "params.yaml": yaml.safe_dump(meta, sort_keys=False),
     }
-    tmp = {name: folder / f".{name}.tmp" for name in FOLDER_FILES}
-    try:
-        for name, text in texts.items():
-            tmp[name].write_text(text)
-        plot_export(ex, tmp["insertion.png"])
-        for name in FOLDER_FILES:
-            os.replace(tmp[name], folder / name)
-    finally:
-        for t in tmp.values():
-            t.unlink(missing_ok=True)
+    contents = {**texts, "insertion.png": lambda path: plot_export(ex, path)}
+    atomic_write_files({folder / name: contents[name] for name in FOLDER_FILES})
     return [folder / n for n in FOLDER_FILES]
 
 

@@ -25,7 +25,6 @@ the force readings and the log can be looked at before the first motion.
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from pih_drake.cell.kinematics import pose_vector
+from pih_drake.files import atomic_write_text
 from pih_drake.robot.export import (
     FORMAT_NAME,
     MOVEJ_ACCEL,
@@ -139,12 +139,8 @@ LOG_COLUMNS = (
 
 
 def _write_csv(path: Path, rows: list[list[float]]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w") as f:
-        f.write(",".join(LOG_COLUMNS) + "\n")
-        for r in rows:
-            f.write(",".join(f"{v:.9g}" for v in r) + "\n")
-    os.replace(tmp, path)
+    lines = [",".join(LOG_COLUMNS)] + [",".join(f"{v:.9g}" for v in r) for r in rows]
+    atomic_write_text(path, "".join(line + "\n" for line in lines))
 
 
 def run_insertion(

@@ -420,8 +420,9 @@ def _resample_locked(args, argv, run, cfg) -> int:
 def _write_config(run, cfg) -> None:
     import yaml
 
+    from pih_drake.files import atomic_write_text
     from pih_drake.study.config import dump
-    from pih_drake.study.rundir import RunDir, atomic_write_text
+    from pih_drake.study.rundir import RunDir
 
     atomic_write_text(
         run.file(RunDir.CONFIG),

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
+from pih_drake.files import atomic_write_text
 from pih_drake.study import replay, report_html, tables
 from pih_drake.study.config import StudyConfig
 from pih_drake.study.report import build_naive_report, build_report
-from pih_drake.study.rundir import RunDir, atomic_write_text
+from pih_drake.study.rundir import RunDir
 from pih_drake.study.runner import load_learn_state, run_resample, run_sequential_resample
 from pih_drake.study.selection import candidates_table
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from pih_drake.files import atomic_write_text
 from pih_drake.params import ActionParams
 from pih_drake.sim import replay_page
 from pih_drake.study.executors import LocalExecutor
-from pih_drake.study.rundir import atomic_write_text
 from pih_drake.study.seeds import episode_seed
 from pih_drake.study.simulators import SimSpec
 

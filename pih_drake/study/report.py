@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from pih_drake.files import atomic_write_text
 from pih_drake.learning.history import figure4_crossings, rolling_success
 from pih_drake.params import PARAM_NAMES
 from pih_drake.study import plots, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
-from pih_drake.study.rundir import RunDir, atomic_write_text
+from pih_drake.study.rundir import RunDir
 from pih_drake.study.runner import load_learn_state
 from pih_drake.study.selection import (
     bad_points,

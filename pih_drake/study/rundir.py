@@ -32,6 +32,7 @@ from typing import Any
 import yaml
 
 from pih_drake.config import ConfigError, load_yaml, short_repr
+from pih_drake.files import atomic_write_bytes, atomic_write_text, fsync_folder
 from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
 from pih_drake.params import PARAM_NAMES
 from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
@@ -49,33 +50,6 @@ class RunDirBusy(ConfigError):
 #: for the life of the process: the kernel releases a ``flock`` when its holder dies, so a
 #: SIGKILL never leaves a stale lock.
 _LOCKS: dict[str, int] = {}
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: temporary file, fsync, rename, fsync folder."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
 
 
 def _json_safe(value: Any) -> Any:
@@ -250,7 +224,7 @@ class SampleLog:
             f.flush()
             os.fsync(f.fileno())
         if new:
-            _fsync_dir(self.path.parent)
+            fsync_folder(self.path.parent)
 
 
 #: Config fields a run may change during its life: how it executes, how far it goes

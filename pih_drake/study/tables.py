@@ -7,8 +7,9 @@ import io
 import json
 from pathlib import Path
 
+from pih_drake.files import atomic_write_text
 from pih_drake.params import PARAM_NAMES
-from pih_drake.study.rundir import RunDir, atomic_write_text
+from pih_drake.study.rundir import RunDir
 
 
 def csv_text(header: list[str], rows: list[list]) -> str:
