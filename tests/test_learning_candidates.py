@@ -1,11 +1,8 @@
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
-from pih_drake.learning import EliminationLearner, KDERepresentation, resample, separated_best
-from pih_drake.params import ActionParams, ParameterError, ParameterGrid
-from pih_drake.sim.surrogate import SurrogateSimulator
+from pih_drake.learning import EliminationLearner, KDERepresentation, separated_best
+from pih_drake.params import ParameterError, ParameterGrid
 
 
 def test_best_skips_border_and_points_within_two_steps_in_x_and_theta():
@@ -52,46 +49,3 @@ def test_learner_best_uses_the_rule():
     learner = EliminationLearner(g, KDERepresentation(), rng=0)
     learner.tell(g.flat_index([10, 10, 2]), True)
     assert learner.best(k=3)[0] == g.flat_index([10, 10, 2])
-
-
-def test_resampling_reports_binomial_mean_and_intervals_reproducibly():
-    g = ParameterGrid.paper()
-    sim = SurrogateSimulator()
-    straight = g.nearest_index([0.0, 0.0, 0.0])
-    tilted = g.nearest_index([-2.06, 20.45, 11.25])
-    rows = resample(g, [straight, tilted], sim.simulate, n=400, seed=11)
-    truth = sim.true_probability_on_grid(g)
-    assert [r.index for r in rows] == [straight, tilted]
-    for r in rows:
-        assert r.n == 400 and r.mean == r.successes / 400
-        assert abs(r.mean - truth[r.index]) <= max(
-            3 * np.sqrt(truth[r.index] * (1 - truth[r.index]) / 400), 0.01
-        )
-        assert r.wilson_low <= r.mean <= r.wilson_high
-        assert r.half_width == pytest.approx(1.96 * np.sqrt(r.mean * (1 - r.mean) / 400))
-    assert set(rows[0].seeds).isdisjoint(rows[1].seeds)
-    d = rows[1].as_dict()
-    assert (
-        d["theta_deg"] == pytest.approx(20.4545, abs=1e-3) and d["successes"] == rows[1].successes
-    )
-    again = resample(g, [straight, tilted], sim.simulate, n=400, seed=11)
-    assert [r.successes for r in again] == [r.successes for r in rows]
-
-
-@dataclass
-class Episode:
-    success: bool
-    reason: str
-
-
-def test_resampling_accepts_results_with_a_success_attribute():
-    g = ParameterGrid.paper()
-    seen = []
-
-    def simulate(p, seed):
-        assert isinstance(p, ActionParams)
-        seen.append(seed)
-        return Episode(success=seed % 2 == 0, reason="ok")
-
-    (row,) = resample(g, [100], simulate, n=10, seed=4)
-    assert row.successes == 5 and seen == list(range(4, 14))

@@ -15,7 +15,7 @@ from pih_drake.learning.adaptive import AdaptiveKDERepresentation  # noqa: E402,
 from pih_drake.learning.base import REPRESENTATIONS, Representation, representation_from_config
 from pih_drake.learning.batch import BatchAwareLearner  # noqa: E402
 from pih_drake.learning.binomial import normal_approx_interval, wilson_interval
-from pih_drake.learning.candidates import ResampleResult, resample, separated_best
+from pih_drake.learning.candidates import separated_best
 from pih_drake.learning.history import History, figure4_metrics, rolling_success
 from pih_drake.learning.kde import PAPER_BANDWIDTH, KDERepresentation, kde_interval
 from pih_drake.learning.learner import (
@@ -53,7 +53,6 @@ __all__ = [
     "NormalApproxRepresentation",
     "OnlineCVLearner",
     "Representation",
-    "ResampleResult",
     "WilsonKDERepresentation",
     "WilsonRepresentation",
     "consideration_mask",
@@ -63,7 +62,6 @@ __all__ = [
     "load_learner",
     "normal_approx_interval",
     "representation_from_config",
-    "resample",
     "rolling_success",
     "save_learner",
     "separated_best",

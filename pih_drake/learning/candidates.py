@@ -1,16 +1,13 @@
-"""Choosing the top candidates and re-sampling them (paper sections 6.1.2, 6.1.3)."""
+"""Choosing the top candidates (paper section 6.1.2); the study re-samples them
+(``pih_drake.study``, ``pih_drake.learning.racing``)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
-from pih_drake.learning.base import Z_95
-from pih_drake.learning.binomial import normal_approx_interval, wilson_interval
-from pih_drake.params import ActionParams, ParameterError, ParameterGrid
+from pih_drake.params import ParameterError, ParameterGrid
 
 #: The axes of the paper's separation and border rules.
 SEPARATION_AXES = ("x_mm", "theta_deg")
@@ -62,91 +59,3 @@ def separated_best(
         if len(chosen) == k:
             break
     return np.array(chosen, dtype=np.int64)
-
-
-@dataclass(frozen=True)
-class ResampleResult:
-    """Re-sampling outcome of one candidate (a row of the paper's Table 1).
-
-    Attributes:
-        index: grid index.
-        params: its action parameters.
-        n: number of episodes.
-        successes: number of successes.
-        mean: binomial mean.
-        half_width: normal-approximation half-width (the paper's "98.8 +- 1.0").
-        wilson_low, wilson_high: the Wilson score interval, for small counts.
-        seeds: the episode seeds used (reproduce any episode with them).
-    """
-
-    index: int
-    params: ActionParams
-    n: int
-    successes: int
-    mean: float
-    half_width: float
-    wilson_low: float
-    wilson_high: float
-    seeds: tuple[int, ...]
-
-    def as_dict(self) -> dict:
-        """JSON-able row (seeds left out)."""
-        return {
-            "index": self.index,
-            **self.params.as_dict(),
-            "n": self.n,
-            "successes": self.successes,
-            "mean": self.mean,
-            "half_width": self.half_width,
-            "wilson_low": self.wilson_low,
-            "wilson_high": self.wilson_high,
-        }
-
-
-def _success(result: Any) -> bool:
-    """Accept a bool or an object with ``.success`` (e.g. the sim's EpisodeResult)."""
-    return bool(getattr(result, "success", result))
-
-
-def resample(
-    grid: ParameterGrid,
-    indices: Sequence[int],
-    simulate: Callable[[ActionParams, int], Any],
-    n: int = 500,
-    seed: int = 0,
-    z: float = Z_95,
-) -> list[ResampleResult]:
-    """Run each candidate ``n`` more times and report its binomial mean and interval.
-
-    Args:
-        grid: the grid the indices refer to.
-        indices: candidate grid indices (e.g. ``learner.best(10)``).
-        simulate: ``simulate(params, seed) -> bool`` (or a result with ``.success``).
-        n: episodes per candidate (paper: 500).
-        seed: base seed; candidate ``c`` episode ``j`` uses seed ``seed + c * n + j``, so
-            candidates see different perturbations and every episode is reproducible.
-        z: normal quantile.
-    """
-    if not isinstance(n, (int, np.integer)) or n < 1:
-        raise ParameterError(f"n must be an integer >= 1, got {n!r}")
-    out = []
-    for c, idx in enumerate(indices):
-        p = grid.params(int(idx))
-        seeds = tuple(int(seed) + c * int(n) + j for j in range(int(n)))
-        s = sum(_success(simulate(p, sd)) for sd in seeds)
-        mu, hw = normal_approx_interval(n, s, z)
-        wm, whw = wilson_interval(n, s, z)
-        out.append(
-            ResampleResult(
-                index=int(idx),
-                params=p,
-                n=int(n),
-                successes=int(s),
-                mean=float(mu),
-                half_width=float(hw),
-                wilson_low=float(wm - whw),
-                wilson_high=float(wm + whw),
-                seeds=seeds,
-            )
-        )
-    return out

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Iterations of the rolling success rate (the paper's red curve in Figure 4: 150); the
+#: default of every window in the package (``learner.rolling_window`` of a study).
+ROLLING_WINDOW = 150
+
 
 class History:
     """What happened in each iteration (one told outcome = one iteration).
@@ -40,7 +44,7 @@ class History:
     def outcome(self) -> np.ndarray:
         return np.array(self._o, dtype=bool)
 
-    def rolling_success(self, window: int = 150) -> np.ndarray:
+    def rolling_success(self, window: int = ROLLING_WINDOW) -> np.ndarray:
         """Success rate over the last ``window`` iterations (the paper's red curve)."""
         return rolling_success(self.outcome, window)
 
@@ -60,7 +64,7 @@ class History:
         return h
 
 
-def rolling_success(outcomes: np.ndarray, window: int = 150) -> np.ndarray:
+def rolling_success(outcomes: np.ndarray, window: int = ROLLING_WINDOW) -> np.ndarray:
     """Mean of the last ``window`` outcomes after each iteration.
 
     Element ``t`` averages outcomes ``max(0, t - window + 1) .. t`` (fewer at the start).
@@ -79,7 +83,7 @@ def first_iteration(values: np.ndarray, predicate) -> int | None:
 
 
 def figure4_crossings(
-    outcomes: np.ndarray, n_candidates: np.ndarray, window: int = 150, mark: int = 2000
+    outcomes: np.ndarray, n_candidates: np.ndarray, window: int = ROLLING_WINDOW, mark: int = 2000
 ) -> dict[str, int | None]:
     """Iterations (1-based) to 80 % and 90 % rolling success and to fewer than ``mark``
     candidates (the numbers under the paper's Figure 4), or None where not reached.
@@ -95,7 +99,7 @@ def figure4_crossings(
     }
 
 
-def figure4_metrics(history: History, window: int = 150) -> dict[str, int | None]:
+def figure4_metrics(history: History, window: int = ROLLING_WINDOW) -> dict[str, int | None]:
     """:func:`figure4_crossings` of a learner's history, with the paper's 2000 candidates."""
     c = figure4_crossings(history.outcome, history.n_candidates, window, 2000)
     return {"to_80": c["to_80"], "to_90": c["to_90"], "to_lt_2000": c["to_lt_mark"]}

@@ -30,6 +30,7 @@ from pih_drake.config import (
     to_dict,
 )
 from pih_drake.learning import KERNEL_REPRESENTATIONS, PAPER_BANDWIDTH, REPRESENTATIONS
+from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.learning.racing import RaceSettings
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
@@ -101,7 +102,8 @@ class LearnerConfig:
         lookahead: 1 = keep the next batch queued while the current one runs (workers never
             idle between rounds; the learner chooses without the outcomes of the batch in
             flight), 0 = strictly ask, simulate, tell (the paper's loop for batch size 1).
-        rolling_window: iterations of the rolling success rate (paper: 150).
+        rolling_window: iterations of the rolling success rate (paper: 150,
+            ``pih_drake.learning.history.ROLLING_WINDOW``).
         checkpoint_every: write the learner checkpoint every this many batches.
     """
 
@@ -114,7 +116,7 @@ class LearnerConfig:
     z: Annotated[float, between(0, 10, lo_open=True)] = 1.96
     batch_size: Annotated[int | None, between(1, 10000, null=True)] = None
     lookahead: Annotated[int, one_of(0, 1)] = 1
-    rolling_window: Annotated[int, between(1)] = 150
+    rolling_window: Annotated[int, between(1)] = ROLLING_WINDOW
     checkpoint_every: Annotated[int, between(1)] = 10
 
     def __post_init__(self) -> None:

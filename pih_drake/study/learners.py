@@ -42,7 +42,4 @@ def candidate_count(learner) -> int:
 
 def best(learner, k: int) -> np.ndarray:
     """The separated best ``k`` points (the paper's re-sampling rule)."""
-    if hasattr(learner, "best"):
-        return np.asarray(learner.best(k=k), dtype=int)
-    mean, hw = learner.estimate()
-    return np.asarray(learning.separated_best(learner.grid, mean, hw, k=k), dtype=int)
+    return np.asarray(learner.best(k=k), dtype=int)

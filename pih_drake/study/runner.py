@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.params import ParameterGrid
 from pih_drake.study import learners
 from pih_drake.study.config import StudyConfig, naive_points
@@ -333,7 +334,7 @@ def run_keyed(
     executor: Executor,
     batch_size: int,
     progress: bool = True,
-    window: int = 150,
+    window: int = ROLLING_WINDOW,
 ) -> list[dict]:
     """Run the episodes of ``keys`` not yet in ``<stage>.jsonl``; return all rows of ``keys``.
 
