@@ -107,9 +107,9 @@ _SIM = None
 
 def _init_worker(scenario: str | None) -> None:
     global _SIM
-    from pih_drake.study.simulators import DrakeSimulator, SimSpec
+    from pih_drake.study.simulators import DrakeBackend, SimSpec
 
-    _SIM = DrakeSimulator(SimSpec(backend="drake", scenario=scenario))
+    _SIM = DrakeBackend(SimSpec(backend="drake", scenario=scenario))
 
 
 def _episode(key: str, params: dict, seed: int) -> tuple[str, dict]:

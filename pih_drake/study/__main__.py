@@ -482,9 +482,9 @@ def cmd_replay(args, argv) -> int:
 
 
 def cmd_export(args, argv) -> int:
-    from pih_drake.study import exporting
+    from pih_drake.study import export_run
 
-    return exporting.export(args, args.run_dir)
+    return export_run.export(args, args.run_dir)
 
 
 def cmd_report(args, argv) -> int:

@@ -183,8 +183,10 @@ class SurrogateConfig:
 
 
 @dataclass(frozen=True)
-class SimulatorConfig:
-    """Which simulator runs an episode.
+class BackendConfig:
+    """The ``simulator:`` section: which simulator backend runs an episode, and with what.
+
+    (Not pydrake's ``SimulatorConfig``, the integrator's settings: hence the name.)
 
     Attributes:
         backend: ``drake`` (``pih_drake.sim.runner.EpisodeRunner``, the physics) or ``surrogate``
@@ -311,7 +313,7 @@ class StudyConfig:
     iterations: Annotated[int, between(1, 10**8)] = 3000
     grid: GridConfig = field(default_factory=GridConfig)
     learner: LearnerConfig = field(default_factory=LearnerConfig)
-    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    simulator: BackendConfig = field(default_factory=BackendConfig)
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     naive: NaiveConfig = field(default_factory=NaiveConfig)
     resample: ResampleConfig = field(default_factory=ResampleConfig)
@@ -506,7 +508,7 @@ __all__ = [
     "PerturbationConfig",
     "ReportConfig",
     "ResampleConfig",
-    "SimulatorConfig",
+    "BackendConfig",
     "StudyConfig",
     "SurrogateConfig",
     "apply_overrides",

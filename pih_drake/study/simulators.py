@@ -113,7 +113,7 @@ def burn_cpu(seconds: float) -> None:
             x = x * 0.5 + 1.0
 
 
-class SurrogateSimulator:
+class SurrogateBackend:
     """The analytic surrogate of ``pih_drake.sim.surrogate`` (success or not; no physics)."""
 
     def __init__(self, spec: SimSpec):
@@ -136,7 +136,7 @@ class SurrogateSimulator:
         }
 
 
-class DrakeSimulator:
+class DrakeBackend:
     """``pih_drake.sim.runner.EpisodeRunner``, built once per process.
 
     The grasp perturbation is drawn here from the episode seed with the study's sigma and
@@ -164,9 +164,9 @@ class DrakeSimulator:
 def build_simulator(spec: SimSpec):
     """Build the backend of ``spec`` (once per worker process)."""
     if spec.backend == "drake":
-        return DrakeSimulator(spec)
+        return DrakeBackend(spec)
     if spec.backend == "surrogate":
-        return SurrogateSimulator(spec)
+        return SurrogateBackend(spec)
     raise ValueError(f"simulator.backend must be drake or surrogate, got {spec.backend!r}")
 
 

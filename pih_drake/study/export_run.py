@@ -1,4 +1,4 @@
-"""``export``: the trajectory files of a parameter set (or of a run's chosen one) for the robot.
+"""The study's ``export`` command: a run's chosen parameter set (or any) exported for the robot.
 
 A thin wrapper over ``pih_drake.robot.export`` with the same options: it writes the export folder,
 ``insertion.json`` (the data: times, joint angles, TCP poses), ``insertion.script`` (the
