@@ -16,22 +16,18 @@ from pih_drake.params import ActionParams
 
 def chosen_params(run_dir: str | Path) -> tuple[ActionParams, str | None, dict]:
     """The chosen parameter set of a learn run, its scenario, and its table row."""
-    from pih_drake.study import selection
     from pih_drake.study.rundir import RunDir
-    from pih_drake.study.runner import load_learn_state
+    from pih_drake.study.summary import summarize
 
     run, cfg = RunDir.open(run_dir)
     if run.kind != "learn":
         raise ConfigError(f"RUN_DIR: {run_dir} is a {run.kind} run; export needs a learn run")
-    grid = cfg.grid.build()
-    learner, batches = load_learn_state(run, cfg, grid)
-    if not batches:
+    s = summarize(run, cfg)
+    if not s.batches:
         raise ConfigError(f"RUN_DIR: {run_dir} has no simulations yet")
-    cands = selection.candidates_table(learner, grid, cfg.resample.candidates)
-    chosen = selection.choose(selection.resample_table(cfg, cands, run.log("resample").read()))
-    if chosen is None:
+    if s.chosen is None:
         raise ConfigError(f"RUN_DIR: {run_dir} has no candidates yet")
-    return grid.params(chosen["index"]), cfg.simulator.scenario, chosen
+    return s.grid.params(s.chosen["index"]), cfg.simulator.scenario, s.chosen
 
 
 def export(args, run_dir: str | Path | None = None) -> int:

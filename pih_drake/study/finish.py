@@ -16,40 +16,44 @@ from pih_drake.study import replay, report_html, tables
 from pih_drake.study.config import StudyConfig
 from pih_drake.study.report import build_naive_report, build_report
 from pih_drake.study.rundir import RunDir
-from pih_drake.study.runner import load_learn_state, run_resample, run_sequential_resample
-from pih_drake.study.selection import candidates_table
+from pih_drake.study.runner import run_resample, run_sequential_resample
+from pih_drake.study.summary import RunSummary, summarize
 
 
 def finish_learn(run: RunDir, cfg: StudyConfig, executor, learner, progress: bool = True) -> None:
-    """After the learning loop: candidates, re-sampling, tables, figures, replays, report."""
-    grid = cfg.grid.build()
-    cands = candidates_table(learner, grid, cfg.resample.candidates)
-    tables.write_candidates(run, cands)
-    resample(run, cfg, executor, cands, progress)
+    """After the learning loop: candidates, re-sampling, tables, figures, replays, report.
+
+    ``learner`` is the loop's own, after the last batch: the run's summary starts from it
+    instead of replaying the log again.
+    """
+    summary = resample(run, cfg, executor, summarize(run, cfg, learner), progress)
     if cfg.report.replays:
         try:
-            replay.replay_run(run, cfg)
+            replay.replay_run(run, cfg, summary=summary)
         except replay.ReplayUnavailable as e:
             run.set_stage("replays", status="skipped", why=str(e))
-    build_report(run, cfg)
+    build_report(run, cfg, summary=summary)
 
 
 def resample_and_report(run: RunDir, cfg: StudyConfig, executor, progress: bool = True) -> None:
-    grid = cfg.grid.build()
-    learner, _ = load_learn_state(run, cfg, grid)
-    cands = candidates_table(learner, grid, cfg.resample.candidates)
-    tables.write_candidates(run, cands)
-    resample(run, cfg, executor, cands, progress)
-    build_report(run, cfg)
+    """The ``resample`` command: re-sample a run's candidates (with the options now in
+    force), then its report."""
+    summary = resample(run, cfg, executor, summarize(run, cfg), progress)
+    build_report(run, cfg, summary=summary)
 
 
-def resample(run: RunDir, cfg: StudyConfig, executor, cands: list[dict], progress=True) -> None:
-    """Re-sample the candidates: sequentially (the default) or ``candidates x repeats``."""
-    indices = [c["index"] for c in cands]
+def resample(
+    run: RunDir, cfg: StudyConfig, executor, summary: RunSummary, progress=True
+) -> RunSummary:
+    """Re-sample the summary's candidates: sequentially (the default) or ``candidates x
+    repeats``; the summary with the episodes logged."""
+    tables.write_candidates(run, summary.candidates)
+    indices = [c["index"] for c in summary.candidates]
     if cfg.resample.mode == "sequential":
         run_sequential_resample(run, cfg, executor, indices, progress)
     elif cfg.resample.repeats > 0:
         run_resample(run, cfg, executor, indices, cfg.resample.repeats, progress)
+    return summary.resampled(run, cfg)
 
 
 # --- naive ---------------------------------------------------------------------------------

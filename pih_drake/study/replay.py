@@ -66,29 +66,24 @@ def replay_params(params: ActionParams, seed: int, out: Path, scenario: str | No
     return result
 
 
-def replay_run(run, cfg, out_dir: Path | None = None) -> list[str]:
+def replay_run(run, cfg, out_dir: Path | None = None, summary=None) -> list[str]:
     """Replays of a run's chosen point and its bad points into ``replays/``.
 
     With the Drake backend the replayed episodes are logged ones: a successful episode of
     the chosen point (from the re-sampling) and a failed one of each bad point, so the
     replay shows what the tables count. Otherwise seeds come from the replay stream.
+    ``summary`` is the run's ``study.summary.RunSummary`` if the caller has it.
     """
-    from pih_drake.study import selection
-    from pih_drake.study.runner import load_learn_state
+    from pih_drake.study.summary import summarize
 
     spec = drake_spec(None, cfg.simulator)
-    grid = cfg.grid.build()
-    learner, batches = load_learn_state(run, cfg, grid)
-    rows = [r for b in batches for r in b]
-    cands = selection.candidates_table(learner, grid, cfg.resample.candidates)
-    table = selection.resample_table(cfg, cands, run.log("resample").read())
-    chosen = selection.choose(table)
+    s = summary if summary is not None else summarize(run, cfg)
+    grid, learner, rows, chosen, bad = s.grid, s.learner, s.rows, s.chosen, s.bad
     if chosen is None:
         return []
-    bad = selection.bad_points(learner, grid, rows, chosen["index"], cfg.report.bad_points)
     folder = Path(out_dir) if out_dir is not None else run.file("replays")
     folder.mkdir(parents=True, exist_ok=True)
-    res_rows = run.log("resample").read()
+    res_rows = s.resample_rows
 
     def seed_for(index: int, success: bool) -> int:
         # With the Drake backend, replay a logged episode of the wanted outcome (the same

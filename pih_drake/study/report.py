@@ -18,14 +18,8 @@ from pih_drake.params import PARAM_NAMES
 from pih_drake.study import plots, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
 from pih_drake.study.rundir import RunDir
-from pih_drake.study.runner import load_learn_state
-from pih_drake.study.selection import (
-    bad_points,
-    candidates_table,
-    choose,
-    naive_summary,
-    resample_table,
-)
+from pih_drake.study.selection import naive_summary
+from pih_drake.study.summary import RunSummary, summarize
 
 
 def progress_marks(n: int, count: int = 8) -> tuple[int, ...]:
@@ -155,26 +149,29 @@ def certificate_line(cfg: StudyConfig, chosen: dict) -> str:
     )
 
 
-def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
-    """(Re)build a run's report.md, tables and figures from its files."""
+def build_report(
+    run: RunDir, cfg: StudyConfig, naive=None, summary: RunSummary | None = None
+) -> Path:
+    """(Re)build a run's report.md, tables and figures from its files.
+
+    Args:
+        naive: ``(run, cfg)`` of a naive run, whose per-point rates join the candidates table.
+        summary: the learn run's summary if the caller has it (else it is computed here).
+    """
     kind = run.kind
     if kind == "naive":
         return build_naive_report(run, cfg, run.log("naive").read())
     if kind == "bandwidth":
         return run.file("report.md")
-    grid = cfg.grid.build()
-    learner, batches = load_learn_state(run, cfg, grid)
-    rows = [r for b in batches for r in b]
+    s = summary if summary is not None else summarize(run, cfg)
+    grid, learner, rows, res_rows = s.grid, s.learner, s.rows, s.resample_rows
+    cands, table, chosen = s.candidates, s.table, s.chosen
     if rows and not run.log("learn").archived:  # an archived run keeps only its log
         tables.write_samples_csv(run, "learn", rows)
-    cands = candidates_table(learner, grid, cfg.resample.candidates)
     tables.write_candidates(run, cands)
-    res_rows = run.log("resample").read()
-    table = resample_table(cfg, cands, res_rows)
     n_res = sum(t["n"] for t in table)
     if res_rows:
         tables.write_resample(run, table)
-    chosen = choose(table)
     it = np.array([r["iteration"] for r in rows])
     cand = np.array([r["candidates"] for r in rows])
     out = np.array([r["success"] for r in rows], dtype=bool)
@@ -190,14 +187,13 @@ def build_report(run: RunDir, cfg: StudyConfig, naive=None) -> Path:
         progress_marks(len(rows)),
     )
     mean, hw = learner.estimate()
-    bad = bad_points(learner, grid, rows, chosen["index"] if chosen else 0, cfg.report.bad_points)
     has_slices = plots.plot_slices(
         run.file("slices.png"),
         grid,
         mean,
         f"{cfg.name}: {rep} success estimate after {len(rows)} simulations",
         best=tuple(c["index"] for c in cands),
-        bad=tuple(bad),
+        bad=tuple(s.bad),
         chosen=chosen["index"] if chosen else None,
     )
     naive_tab = None

@@ -282,6 +282,11 @@ class LearnLoop:
         return self.learner
 
 
+def logged_batches(run: RunDir) -> list[list[dict]]:
+    """The complete batches of a run's learn log (an incomplete last one left out)."""
+    return _complete_batches(run.log("learn").read())
+
+
 def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid | None = None):
     """The learner of a run after its logged batches, and those batches (no simulation).
 
