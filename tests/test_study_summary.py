@@ -17,6 +17,14 @@ FAST = ["--executor", "inline", "--no-progress"]
 STUDY = {
     "iterations": 200,
     "seed": 3,
+    "grid": {
+        "axes": [
+            {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 15},
+            {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 11},
+        ],
+        "fixed": {"phi_deg": 0.0, "y_mm": 10.0},
+    },
+    "learner": {"bandwidth": [0.2, 0.93]},
     "simulator": {"backend": "surrogate"},
     "resample": {"candidates": 3, "max_per_candidate": 40, "batch": 10},
     "report": {"replays": False, "bad_points": 2},

@@ -293,6 +293,10 @@ def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
         else:
             run = RunDir(path)
             _write_config(run, cfg)
+            from pih_drake.study.provenance import physics_changes
+
+            for change in physics_changes(run.read_meta(), cfg):
+                print(f"note: {change}; the episodes from now on use the new ones", file=sys.stderr)
         print(f"run directory: {run.path}", file=sys.stderr, flush=True)
         session = run.start_session(argv, f"{executor.name}x{executor.workers}")
         t0 = time.perf_counter()
@@ -489,6 +493,7 @@ def cmd_export(args, argv) -> int:
 
 def cmd_report(args, argv) -> int:
     from pih_drake.study import finish
+    from pih_drake.study.provenance import NOT_RECORDED, describe
     from pih_drake.study.rundir import RunDir
 
     run, cfg = RunDir.open(args.run_dir)
@@ -498,6 +503,8 @@ def cmd_report(args, argv) -> int:
         out = finish.build_report(run, cfg, naive=naive)
     finally:
         run.unlock()
+    for line in describe(run.read_meta()):
+        print(line if line == NOT_RECORDED else f"provenance: {line}", file=sys.stderr)
     print(f"{out}", file=sys.stderr)
     return EXIT_OK
 

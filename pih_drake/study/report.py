@@ -15,7 +15,7 @@ import numpy as np
 from pih_drake.files import atomic_write_text
 from pih_drake.learning.history import figure4_crossings, rolling_success
 from pih_drake.params import PARAM_NAMES
-from pih_drake.study import plots, report_html, tables
+from pih_drake.study import plots, provenance, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
 from pih_drake.study.rundir import RunDir
 from pih_drake.study.selection import naive_summary
@@ -79,6 +79,15 @@ def _log_links(run: RunDir, stage: str, flat: str) -> str:
     if run.file(flat).is_file():
         links.append(f"[{flat}]({flat})")
     return ", ".join(links) + "."
+
+
+def _provenance_lines(run: RunDir) -> list[str]:
+    """The report's provenance item; none for a run from before it was recorded (whose
+    report stays as it was; the ``report`` command says so on stderr)."""
+    lines = provenance.describe(run.read_meta())
+    if lines == [provenance.NOT_RECORDED]:
+        return []
+    return ["- Provenance (run.json `provenance`): " + "; ".join(lines) + "."]
 
 
 def _fmt_s(s: float) -> str:
@@ -235,6 +244,7 @@ def build_report(
         else f"- Wall time: not finished ({len(sessions)} session(s)).",
         "- Resolved config: [config.yaml](config.yaml); sample log: "
         + _log_links(run, "learn", "samples.csv"),
+        *_provenance_lines(run),
         "",
         "## Chosen parameter set",
         "",

@@ -3,7 +3,8 @@
 Layout of ``runs/<name>-<UTC time>/``::
 
     config.yaml         the resolved config (all defaults filled in, batch size frozen)
-    run.json            what was run: command lines, sessions with wall times, stage status
+    run.json            what was run: command lines, sessions with wall times, stage status,
+                        provenance (code versions, resolved scenario and simulator settings)
     learn.jsonl         append-only sample log, one JSON object per simulation
     learn.ckpt          learner checkpoint (the learner's .npz + JSON state), replaced atomically
     resample.jsonl      ... naive.jsonl, bandwidth.jsonl: the other stages' sample logs
@@ -312,10 +313,13 @@ class RunDir:
         run.lock()
         header = f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
         atomic_write_text(path / cls.CONFIG, header + yaml.safe_dump(dump(cfg), sort_keys=False))
+        from pih_drake.study.provenance import run_provenance
+
         meta = {
             "kind": kind,
             "created": _utcnow(),
             "python": sys.version.split()[0],
+            "provenance": run_provenance(cfg),
             "sessions": [],
             "stages": {},
             "config_sha256": config_hash(config_identity(cfg)),
@@ -452,8 +456,11 @@ class RunDir:
         """Record a new session (the command now writing the run); returns its index.
 
         ``started_t`` is the Unix time: a session killed before :meth:`end_session` ends, for
-        the wall-time accounting, at its last log row (``t``).
+        the wall-time accounting, at its last log row (``t``). ``code`` is the session's
+        package, git, Drake and Python versions (``study.provenance``).
         """
+        from pih_drake.study.provenance import code_provenance
+
         meta = self.read_meta()
         now = _dt.datetime.now(_dt.UTC)
         meta["sessions"].append(
@@ -464,6 +471,7 @@ class RunDir:
                 "executor": workers,
                 "wall_s": 0.0,
                 "pid": os.getpid(),
+                "code": code_provenance(),
             }
         )
         self.write_meta(meta)

@@ -1,0 +1,150 @@
+"""A run records which code and which physics made it, and ``report`` says so."""
+
+import json
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import yaml
+
+import pih_drake
+from pih_drake.cell.scenario import load_scenario
+from pih_drake.config import to_dict
+from pih_drake.sim import load_sim_settings
+from pih_drake.study import provenance
+from pih_drake.study.__main__ import main
+from pih_drake.study.config import load_study
+from pih_drake.study.rundir import RunDir
+
+FAST = ["--executor", "inline", "--no-progress"]
+STUDY = {
+    "iterations": 60,
+    "seed": 2,
+    "grid": {
+        "axes": [
+            {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 15},
+            {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 11},
+        ],
+        "fixed": {"phi_deg": 0.0, "y_mm": 10.0},
+    },
+    "learner": {"bandwidth": [0.2, 0.93]},
+    "simulator": {"backend": "surrogate"},
+    "resample": {"candidates": 2, "max_per_candidate": 20, "batch": 10},
+    "report": {"replays": False},
+}
+
+
+def _learn(tmp_path: Path, iterations: int = 60) -> Path:
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump({**STUDY, "iterations": iterations}))
+    run = tmp_path / "run"
+    assert main(["learn", "--config", str(study), "--out", str(run), *FAST]) == 0
+    return run
+
+
+def _meta(run: Path) -> dict:
+    return json.loads((run / "run.json").read_text())
+
+
+def test_a_new_run_records_its_code_and_the_resolved_physics(tmp_path):
+    meta = _meta(_learn(tmp_path))
+    prov = meta["provenance"]
+    code = prov["code"]
+    assert code["pih_drake"] == pih_drake.__version__
+    assert code["python"] == sys.version.split()[0]
+    assert code["drake"] == metadata.version("drake")
+    head = subprocess.run(
+        ["git", "-C", str(provenance.SOURCE_ROOT), "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+    )
+    if (provenance.SOURCE_ROOT / ".git").exists() and head.returncode == 0:
+        assert code["git"]["commit"] == head.stdout.strip()
+        assert isinstance(code["git"]["dirty"], bool)
+    assert prov["scenario_file"] is None
+    assert prov["scenario"] == json.loads(json.dumps(to_dict(load_scenario())))
+    assert prov["sim_settings"] == json.loads(json.dumps(to_dict(load_sim_settings())))
+    assert prov["scenario_sha256"] == provenance.sha256_of(prov["scenario"])
+    assert prov["sim_settings_sha256"] == provenance.sha256_of(prov["sim_settings"])
+    assert meta["sessions"][0]["code"] == code
+
+
+def test_git_state_is_the_checkouts_commit_and_dirtiness_and_none_outside_one(
+    tmp_path, monkeypatch
+):
+    repo = tmp_path / "src"
+    repo.mkdir()
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    (repo / "a.py").write_text("x = 1\n")
+    subprocess.run([*git, "add", "a.py"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "one"], check=True)
+    commit = subprocess.run(
+        [*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    monkeypatch.setattr(provenance, "SOURCE_ROOT", repo.resolve())
+    assert provenance.git_state() == {"commit": commit, "dirty": False}
+    (repo / "new.txt").write_text("untracked files do not count\n")
+    assert provenance.git_state()["dirty"] is False
+    (repo / "a.py").write_text("x = 2\n")
+    assert provenance.git_state() == {"commit": commit, "dirty": True}
+    # a package folder inside some repository (a venv in a checkout) is no checkout
+    inner = repo / "site-packages"
+    (inner / ".git").mkdir(parents=True)
+    monkeypatch.setattr(provenance, "SOURCE_ROOT", inner.resolve())
+    assert provenance.git_state() is None
+    monkeypatch.setattr(provenance, "SOURCE_ROOT", (tmp_path / "wheel").resolve())
+    assert provenance.git_state() is None
+    assert "git" not in provenance.code_provenance()
+
+
+def test_report_prints_the_provenance_and_report_md_shows_it(tmp_path, capsys):
+    run = _learn(tmp_path)
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    err = capsys.readouterr().err
+    code = provenance.describe_code(_meta(run)["provenance"]["code"])
+    assert f"provenance: {code}\n" in err
+    assert "provenance: scenario the default cell (resolved, sha256 " in err
+    report = (run / "report.md").read_text()
+    assert f"- Provenance (run.json `provenance`): {code}; scenario the default cell" in report
+
+
+def _make_old(run: Path) -> None:
+    """run.json as a run from before provenance was recorded."""
+    meta = _meta(run)
+    del meta["provenance"]
+    for s in meta["sessions"]:
+        del s["code"]
+    (run / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
+
+
+def test_a_run_from_before_says_so_in_one_line_and_still_resumes(tmp_path, capsys):
+    run = _learn(tmp_path, iterations=40)
+    _make_old(run)
+    report_before = (run / "report.md").read_text()
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [provenance.NOT_RECORDED, str(run / "report.md")]
+    assert "Provenance" not in (run / "report.md").read_text()
+    assert (run / "report.md").read_text().splitlines()[0] == report_before.splitlines()[0]
+    assert main(["learn", "--resume", str(run), "--iterations", "60", *FAST]) == 0
+    meta = _meta(run)
+    assert "provenance" not in meta and len(RunDir(run).log("learn").read()) == 60
+    assert meta["sessions"][-1]["code"]["pih_drake"] == pih_drake.__version__
+
+
+def test_a_session_under_other_code_and_changed_physics_are_named(tmp_path):
+    run = _learn(tmp_path)
+    meta = _meta(run)
+    meta["sessions"].append({**meta["sessions"][0], "code": {**meta["provenance"]["code"]}})
+    meta["sessions"][-1]["code"]["pih_drake"] = "0.0.1"
+    lines = provenance.describe(meta)
+    assert lines[-1].startswith("session 2 ran other code: pih_drake 0.0.1, ")
+    cfg = load_study(tmp_path / "study.yaml")
+    assert provenance.physics_changes(meta, cfg) == []
+    meta["provenance"]["sim_settings_sha256"] = "0" * 64
+    (change,) = provenance.physics_changes(meta, cfg)
+    assert change.startswith("the simulator settings differ from the run's (sha256 000000000000")
