@@ -6,7 +6,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-import yaml
+from study_runs import FAST, learn_run
 
 import pih_drake
 from pih_drake.cell.scenario import load_scenario
@@ -17,30 +17,9 @@ from pih_drake.study.__main__ import main
 from pih_drake.study.config import load_study
 from pih_drake.study.rundir import RunDir
 
-FAST = ["--executor", "inline", "--no-progress"]
-STUDY = {
-    "iterations": 60,
-    "seed": 2,
-    "grid": {
-        "axes": [
-            {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 15},
-            {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 11},
-        ],
-        "fixed": {"phi_deg": 0.0, "y_mm": 10.0},
-    },
-    "learner": {"bandwidth": [0.2, 0.93]},
-    "simulator": {"backend": "surrogate"},
-    "resample": {"candidates": 2, "max_per_candidate": 20, "batch": 10},
-    "report": {"replays": False},
-}
-
 
 def _learn(tmp_path: Path, iterations: int = 60) -> Path:
-    study = tmp_path / "study.yaml"
-    study.write_text(yaml.safe_dump({**STUDY, "iterations": iterations}))
-    run = tmp_path / "run"
-    assert main(["learn", "--config", str(study), "--out", str(run), *FAST]) == 0
-    return run
+    return learn_run(tmp_path, iterations=iterations)
 
 
 def _meta(run: Path) -> dict:

@@ -3,40 +3,18 @@
 from pathlib import Path
 
 import numpy as np
-import yaml
+from study_runs import learn_run, write_study
 
 from pih_drake.study import export_run
-from pih_drake.study.__main__ import main
 from pih_drake.study.config import load_study, resolve
 from pih_drake.study.executors import make_executor
 from pih_drake.study.rundir import RunDir
 from pih_drake.study.runner import run_learn
 from pih_drake.study.summary import summarize
 
-FAST = ["--executor", "inline", "--no-progress"]
-STUDY = {
-    "iterations": 200,
-    "seed": 3,
-    "grid": {
-        "axes": [
-            {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 15},
-            {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 11},
-        ],
-        "fixed": {"phi_deg": 0.0, "y_mm": 10.0},
-    },
-    "learner": {"bandwidth": [0.2, 0.93]},
-    "simulator": {"backend": "surrogate"},
-    "resample": {"candidates": 3, "max_per_candidate": 40, "batch": 10},
-    "report": {"replays": False, "bad_points": 2},
-}
-
 
 def _learn(tmp_path: Path) -> Path:
-    study = tmp_path / "study.yaml"
-    study.write_text(yaml.safe_dump(STUDY))
-    run = tmp_path / "run"
-    assert main(["learn", "--config", str(study), "--out", str(run), *FAST]) == 0
-    return run
+    return learn_run(tmp_path)
 
 
 def _same(a, b) -> None:
@@ -48,8 +26,7 @@ def _same(a, b) -> None:
 
 
 def test_the_summary_from_the_live_learner_is_the_one_rebuilt_from_the_files(tmp_path):
-    study = tmp_path / "study.yaml"
-    study.write_text(yaml.safe_dump({**STUDY, "execution": {"executor": "inline"}}))
+    study = write_study(tmp_path, execution={"executor": "inline"})
     cfg = resolve(load_study(study))
     run = RunDir.create(tmp_path / "run", cfg, "learn", [])
     with make_executor(cfg) as ex:

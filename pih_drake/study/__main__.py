@@ -283,7 +283,8 @@ def _run_stage(args, argv, kind: str, body) -> int:
 
 
 def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
-    from pih_drake.study.executors import ExecutorError, make_executor
+    from pih_drake.study.executors import make_executor
+    from pih_drake.study.provenance import physics_changes
     from pih_drake.study.rundir import RunDir
 
     executor = make_executor(cfg)  # connects to Dask before anything is written
@@ -293,33 +294,43 @@ def _run_stage_locked(args, argv, kind, body, path, cfg, new) -> int:
         else:
             run = RunDir(path)
             _write_config(run, cfg)
-            from pih_drake.study.provenance import physics_changes
-
             for change in physics_changes(run.read_meta(), cfg):
                 print(f"note: {change}; the episodes from now on use the new ones", file=sys.stderr)
         print(f"run directory: {run.path}", file=sys.stderr, flush=True)
-        session = run.start_session(argv, f"{executor.name}x{executor.workers}")
-        t0 = time.perf_counter()
-        status = "failed"
-        try:
-            body(run, cfg, executor, not args.no_progress)
-            status = "done"
-        except KeyboardInterrupt:
-            status = "interrupted"
-            print(
-                f"interrupted; continue with: python -m pih_drake.study {kind} --resume {run.path}",
-                file=sys.stderr,
-            )
-            return EXIT_INTERRUPTED
-        except ExecutorError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return EXIT_FAILED
-        finally:
-            run.end_session(session, time.perf_counter() - t0, status)
+        code = _session(
+            run,
+            argv,
+            executor,
+            lambda: body(run, cfg, executor, not args.no_progress),
+            f"python -m pih_drake.study {kind} --resume {run.path}",
+        )
     finally:
         executor.close()
+    if code is not None:
+        return code
     print(f"done: {run.path}", file=sys.stderr)
     return EXIT_OK
+
+
+def _session(run, argv, executor, work, resume_hint: str) -> int | None:
+    """Run ``work()`` as a session of ``run`` (recorded in run.json with its wall time and
+    status); the exit code if it was interrupted or its executor failed, else ``None``."""
+    session = run.start_session(argv, f"{executor.name}x{executor.workers}")
+    t0 = time.perf_counter()
+    status = "failed"
+    try:
+        work()
+        status = "done"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        print(f"interrupted; continue with: {resume_hint}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ExecutorError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        run.end_session(session, time.perf_counter() - t0, status)
+    return None
 
 
 def cmd_learn(args, argv) -> int:
@@ -399,24 +410,18 @@ def _resample_locked(args, argv, run, cfg) -> int:
     executor = make_executor(cfg)
     try:
         _write_config(run, cfg)  # the re-sampling settings now in force (report reads them)
-        session = run.start_session(argv, f"{executor.name}x{executor.workers}")
-        t0 = time.perf_counter()
-        status = "failed"
-        try:
-            finish.resample_and_report(run, cfg, executor, progress=not args.no_progress)
-            status = "done"
-        except KeyboardInterrupt:
-            status = "interrupted"
-            print(
-                f"interrupted; continue with: python -m pih_drake.study resample {run.path}"
-                f" (then `report {run.path}` for a report of what is done)",
-                file=sys.stderr,
-            )
-            return EXIT_INTERRUPTED
-        finally:
-            run.end_session(session, time.perf_counter() - t0, status)
+        code = _session(
+            run,
+            argv,
+            executor,
+            lambda: finish.resample_and_report(run, cfg, executor, progress=not args.no_progress),
+            f"python -m pih_drake.study resample {run.path}"
+            f" (then `report {run.path}` for a report of what is done)",
+        )
     finally:
         executor.close()
+    if code is not None:
+        return code
     print(f"done: {run.file('resample.csv')}", file=sys.stderr)
     return EXIT_OK
 

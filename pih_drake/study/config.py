@@ -460,13 +460,7 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
-    data = apply_overrides(data, overrides or {})
-    try:
-        cfg = from_dict(StudyConfig, data)
-        validate(cfg)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
-    return cfg
+    return config_from_data(apply_overrides(data, overrides or {}), where=p.name)
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
