@@ -3,7 +3,8 @@
 Layout of ``runs/<name>-<UTC time>/``::
 
     config.yaml         the resolved config (all defaults filled in, batch size frozen)
-    run.json            what was run: command lines, sessions with wall times, stage status
+    run.json            what was run: command lines, sessions with wall times, stage status,
+                        provenance (code versions, resolved scenario and simulator settings)
     learn.jsonl         append-only sample log, one JSON object per simulation
     learn.ckpt          learner checkpoint (the learner's .npz + JSON state), replaced atomically
     resample.jsonl      ... naive.jsonl, bandwidth.jsonl: the other stages' sample logs
@@ -32,6 +33,7 @@ from typing import Any
 import yaml
 
 from pih_drake.config import ConfigError, load_yaml, short_repr
+from pih_drake.files import atomic_write_bytes, atomic_write_text, fsync_folder
 from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
 from pih_drake.params import PARAM_NAMES
 from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
@@ -49,33 +51,6 @@ class RunDirBusy(ConfigError):
 #: for the life of the process: the kernel releases a ``flock`` when its holder dies, so a
 #: SIGKILL never leaves a stale lock.
 _LOCKS: dict[str, int] = {}
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: temporary file, fsync, rename, fsync folder."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
 
 
 def _json_safe(value: Any) -> Any:
@@ -250,7 +225,7 @@ class SampleLog:
             f.flush()
             os.fsync(f.fileno())
         if new:
-            _fsync_dir(self.path.parent)
+            fsync_folder(self.path.parent)
 
 
 #: Config fields a run may change during its life: how it executes, how far it goes
@@ -338,10 +313,13 @@ class RunDir:
         run.lock()
         header = f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
         atomic_write_text(path / cls.CONFIG, header + yaml.safe_dump(dump(cfg), sort_keys=False))
+        from pih_drake.study.provenance import run_provenance
+
         meta = {
             "kind": kind,
             "created": _utcnow(),
             "python": sys.version.split()[0],
+            "provenance": run_provenance(cfg),
             "sessions": [],
             "stages": {},
             "config_sha256": config_hash(config_identity(cfg)),
@@ -478,8 +456,11 @@ class RunDir:
         """Record a new session (the command now writing the run); returns its index.
 
         ``started_t`` is the Unix time: a session killed before :meth:`end_session` ends, for
-        the wall-time accounting, at its last log row (``t``).
+        the wall-time accounting, at its last log row (``t``). ``code`` is the session's
+        package, git, Drake and Python versions (``study.provenance``).
         """
+        from pih_drake.study.provenance import code_provenance
+
         meta = self.read_meta()
         now = _dt.datetime.now(_dt.UTC)
         meta["sessions"].append(
@@ -490,6 +471,7 @@ class RunDir:
                 "executor": workers,
                 "wall_s": 0.0,
                 "pid": os.getpid(),
+                "code": code_provenance(),
             }
         )
         self.write_meta(meta)
