@@ -19,7 +19,7 @@ import numpy as np
 from pih_drake.cell.kinematics import ARM_NAMES, fk, ik, ik_branch, load_arm
 from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ParameterGrid
-from pih_drake.trajectory.movements import MotionTiming, joint_path, plan_insertion
+from pih_drake.trajectory.movements import default_timing, joint_path, plan_insertion
 
 
 def main() -> None:
@@ -30,7 +30,7 @@ def main() -> None:
     args = ap.parse_args()
     sc = dataclasses.replace(load_scenario(), arm=args.arm)
     kin, grid = load_arm(args.arm), ParameterGrid.paper()
-    timing = MotionTiming(profile=args.profile)
+    timing = dataclasses.replace(default_timing(), profile=args.profile)
 
     t0 = time.perf_counter()
     qd_max = np.zeros(6)

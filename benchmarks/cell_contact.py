@@ -43,7 +43,7 @@ def main() -> None:
             output_derivative_order=1,
         )
     )
-    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(cell.ur5))
+    builder.Connect(src.get_output_port(), plant.get_desired_state_input_port(cell.arm))
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(ctx)

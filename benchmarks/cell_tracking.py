@@ -3,7 +3,7 @@
     python benchmarks/cell_tracking.py
 
 Tracking: joint sinusoids about a pose 80 mm in front of the bore (wrist up to ~45 deg/s) fed
-to ``ur5.desired_state`` by a TrajectorySource; prints the TCP position/orientation error
+to ``arm.desired_state`` by a TrajectorySource; prints the TCP position/orientation error
 against the desired pose of the same instant and of the previous time step. Stiffness: the
 translational compliance J K^-1 J^T at the pipe end face of the nominal pose.
 """
@@ -28,7 +28,7 @@ from pih_drake.cell.scenario import Scenario
 
 
 class ArmTracking:
-    """The cell's arm driven through ``ur5.desired_state`` by a joint trajectory, its state
+    """The cell's arm driven through ``arm.desired_state`` by a joint trajectory, its state
     logged: how closely the joint PD follows, as TCP errors. No contact is involved.
 
     Built once (one plant), then :meth:`run` per trajectory. Used by this benchmark and
@@ -45,16 +45,16 @@ class ArmTracking:
             TrajectorySource(PiecewisePolynomial(np.zeros((6, 1))), output_derivative_order=1)
         )
         builder.Connect(
-            self._source.get_output_port(), plant.get_desired_state_input_port(self.cell.ur5)
+            self._source.get_output_port(), plant.get_desired_state_input_port(self.cell.arm)
         )
         self._log = builder.AddSystem(VectorLogSink(12))
-        builder.Connect(plant.get_state_output_port(self.cell.ur5), self._log.get_input_port())
+        builder.Connect(plant.get_state_output_port(self.cell.arm), self._log.get_input_port())
         self.diagram = builder.Build()
         self._context = self.diagram.CreateDefaultContext()
 
     def tcp_pose(self, q: np.ndarray) -> RigidTransform:
         """World pose of the TCP at arm angles ``q`` (rad)."""
-        self.cell.plant.SetPositions(self.scratch, self.cell.ur5, np.asarray(q, dtype=float))
+        self.cell.plant.SetPositions(self.scratch, self.cell.arm, np.asarray(q, dtype=float))
         return self.cell.frames["tcp"].CalcPoseInWorld(self.scratch)
 
     def run(self, traj, q0: np.ndarray, v0: np.ndarray, t_end_s: float, skip_s: float) -> dict:
@@ -72,7 +72,7 @@ class ArmTracking:
         pc = plant.GetMyMutableContextFromRoot(ctx)
         prepare_context(self.cell, pc)
         set_arm_positions(self.cell, pc, q0)
-        plant.SetVelocities(pc, self.cell.ur5, np.asarray(v0, dtype=float))
+        plant.SetVelocities(pc, self.cell.arm, np.asarray(v0, dtype=float))
         Simulator(self.diagram, ctx).AdvanceTo(t_end_s)
         data = self._log.FindLog(ctx)
         dt = self.cell.scenario.sim.time_step_s
@@ -134,7 +134,7 @@ def main() -> None:
     K = np.diag(
         [
             plant.get_joint_actuator(i).get_controller_gains().p
-            for i in plant.GetJointActuatorIndices(cell.ur5)
+            for i in plant.GetJointActuatorIndices(cell.arm)
         ]
     )
     C = (J @ np.linalg.inv(K) @ J.T)[3:, 3:] * 1e3

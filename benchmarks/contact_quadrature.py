@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chosen", type=int, default=10, help="seeds of the chosen set")
     args = ap.parse_args(argv)
 
+    import pih_drake.sim.monitor as M
     import pih_drake.sim.runner as S
 
     runner = S.EpisodeRunner()
@@ -133,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     # one row per plant step with contact surfaces (summed over them; today there is one, the
     # pipe against the fitting): (episode, drake N, exact N, one-point N, p_max Pa, check Pa)
     steps: list[tuple] = []
-    base = S._Monitor.__call__
+    base = M.EpisodeMonitor.__call__
     episode = [0]
 
     def watched(self, context):
@@ -154,14 +155,14 @@ def main(argv: list[str] | None = None) -> int:
                 steps.append((episode[0], *row))
         return status
 
-    S._Monitor.__call__ = watched
+    M.EpisodeMonitor.__call__ = watched
     results = []
     try:
         for e, (p, s) in enumerate(jobs):
             episode[0] = e
             results.append(runner.run(p, s))
     finally:
-        S._Monitor.__call__ = base
+        M.EpisodeMonitor.__call__ = base
 
     a = np.array(steps) if steps else np.zeros((0, 6))
     ep, f_drake, exact, one, pmax, diff = a.T

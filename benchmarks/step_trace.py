@@ -33,10 +33,11 @@ def trace(x_mm: float, theta_deg: float, phi_deg: float, seed: int, dt: float) -
 
     Rows: (t_s, contact_force_N, window_mean_force_N, depth_m, lateral_m, fitting_lift_m).
     """
+    import pih_drake.sim.monitor as M
     import pih_drake.sim.runner as S
 
     rows: list[tuple] = []
-    base = S._Monitor.__call__
+    base = M.EpisodeMonitor.__call__
 
     def watched(self, context):
         k = self.k
@@ -51,11 +52,11 @@ def trace(x_mm: float, theta_deg: float, phi_deg: float, seed: int, dt: float) -
         return status
 
     runner = build_runner({"sim": dict(REFERENCE["sim"], time_step_s=dt), "scenario": {}})
-    S._Monitor.__call__ = watched
+    M.EpisodeMonitor.__call__ = watched
     try:
         result = runner.run(ActionParams(x_mm, theta_deg, phi_deg, 10.0), seed)
     finally:
-        S._Monitor.__call__ = base
+        M.EpisodeMonitor.__call__ = base
     return result, np.array(rows)
 
 

@@ -5,6 +5,7 @@ Run from the repository root: ``python docs/make_trajectory_figure.py``.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -15,7 +16,7 @@ import numpy as np  # noqa: E402
 
 from pih_drake.cell.scenario import load_scenario  # noqa: E402
 from pih_drake.params import ActionParams  # noqa: E402
-from pih_drake.trajectory.movements import MotionTiming, leading_rim_point, plan_insertion  # noqa: E402
+from pih_drake.trajectory.movements import default_timing, leading_rim_point, plan_insertion  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "trajectory.png"
 SETS = [
@@ -121,7 +122,7 @@ def _touch_zoom(ax, sc):
 def _speeds(ax, sc):
     p = ActionParams(1.2, 12.0, 0.0)
     for profile, ls in (("trapezoid", "-"), ("quintic", "--")):
-        path = plan_insertion(p, sc, MotionTiming(profile=profile))
+        path = plan_insertion(p, sc, dataclasses.replace(default_timing(), profile=profile))
         t = np.linspace(0, path.duration, 2000)
         v, w = path.velocity_at(t)
         ax.plot(

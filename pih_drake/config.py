@@ -377,6 +377,23 @@ def load_file(cls: type[T], path: str | Path) -> T:
         raise ConfigError(f"{p.name}: {e}") from None
 
 
+def load_over_defaults(cls: type[T], defaults: str | Path, path: str | Path | None = None) -> T:
+    """Load YAML file ``path`` laid over the defaults file ``defaults`` into ``cls``, strictly.
+
+    The defaults file is the one source of every default value (the dataclass states none),
+    so a file names only what differs; ``path=None`` loads the defaults alone.
+
+    Raises:
+        ConfigError: one line, prefixed with the file name, naming the offending field.
+    """
+    p = Path(path if path is not None else defaults)
+    data = load_yaml(p) if path is not None else None
+    try:
+        return from_dict(cls, merge(load_yaml(defaults), data))
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+
+
 def merge(base: Any, override: Any) -> Any:
     """``override`` laid over ``base``: mappings merge key by key, anything else replaces.
 

@@ -133,7 +133,7 @@ def test_degrees_of_freedom_are_arm_gripper_slide_and_locked_grasp_offsets(cell)
     assert kinds["pipe"] == [PrismaticJoint] * 2  # grasp offsets
     assert set(kinds) == {"ur5", "gripper", "fitting", "pipe"}
     assert plant.num_positions() == plant.num_velocities() == 11
-    assert plant.num_actuators() == 6 and plant.num_actuated_dofs(cell.ur5) == 6
+    assert plant.num_actuators() == 6 and plant.num_actuated_dofs(cell.arm) == 6
     assert plant.time_step() > 0 and (
         plant.get_discrete_contact_approximation().name
         == "k" + cell.scenario.contact.discrete_approximation.capitalize()
@@ -166,7 +166,7 @@ def test_urdf_limits_match_the_ur5_model_file(cell):
         assert j.velocity_upper_limits()[0] == lim["velocity_rad_s"][i]
     efforts = [
         cell.plant.get_joint_actuator(a).effort_limit()
-        for a in cell.plant.GetJointActuatorIndices(cell.ur5)
+        for a in cell.plant.GetJointActuatorIndices(cell.arm)
     ]
     assert efforts == lim["effort_Nm"]
 
@@ -355,7 +355,7 @@ def test_ur5_reaches_the_parameter_grid_extremes_away_from_singularities(cell):
             ik = InverseKinematics(plant, pc)
             ik.AddPositionConstraint(P, np.zeros(3), H, p_H, p_H)
             ik.AddOrientationConstraint(H, R, P, RotationMatrix(), 0.0)
-            plant.SetPositions(pc, cell.ur5, qn)
+            plant.SetPositions(pc, cell.arm, qn)
             guess = plant.GetPositions(pc)
             ik.get_mutable_prog().AddQuadraticErrorCost(np.eye(len(guess)), guess, ik.q())
             result = Solve(ik.get_mutable_prog(), guess)
@@ -370,7 +370,7 @@ def test_ur5_reaches_the_parameter_grid_extremes_away_from_singularities(cell):
                 plant.world_frame(),
             )[:, iv]
             worst_sv = min(worst_sv, np.linalg.svd(J, compute_uv=False).min())
-            q = plant.GetPositions(pc, cell.ur5)
+            q = plant.GetPositions(pc, cell.arm)
             assert abs(np.sin(q[4])) > 0.5 and abs(np.sin(q[2])) > 0.3  # wrist, elbow
     assert worst_sv > 0.05
 

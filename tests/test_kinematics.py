@@ -12,7 +12,7 @@ from pih_drake.cell.kinematics import (
     ik,
     ik_branch,
     load_arm,
-    load_ur5,
+    load_arm_file,
     pose_error,
     pose_from_vector,
     pose_vector,
@@ -27,7 +27,7 @@ def _wrap(a):
 def _random_reachable(n, seed=0):
     """Random configurations away from the three singularities, and their flange poses."""
     rng = np.random.default_rng(seed)
-    kin = load_ur5()
+    kin = load_arm_file()
     out = []
     while len(out) < n:
         q = rng.uniform(-np.pi, np.pi, 6)
@@ -120,19 +120,19 @@ def test_bad_inputs_are_one_line_errors(tmp_path):
     del data["dh"]["alpha_rad"]
     p.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match="dh.alpha_rad is required") as e:
-        load_ur5(p)
+        load_arm_file(p)
     assert "\n" not in str(e.value)
     data = yaml.safe_load((ARMS_DIR / "ur5e.yaml").read_text())
     data["controller_rate_hz"] = 125.0
     p.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match="controller_rate_hz must be 500 for a e-Series arm"):
-        load_ur5(p)
+        load_arm_file(p)
     with pytest.raises(ConfigError, match="arm must be one of ur5, ur5e, ur10e, ur3e, got 'ur7'"):
         load_arm("ur7")
 
 
 def test_default_ur5_table_is_the_published_one():
-    kin = load_ur5()
+    kin = load_arm_file()
     np.testing.assert_allclose(kin.d, [0.089159, 0, 0, 0.10915, 0.09465, 0.0823])
     np.testing.assert_allclose(kin.a, [0, -0.425, -0.39225, 0, 0, 0])
     assert np.all(kin.velocity == pytest.approx(np.pi))  # 180 deg/s (UR5 user manual)

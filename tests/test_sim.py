@@ -79,7 +79,7 @@ def test_nonfinite_arm_command_is_a_sim_error_and_the_runner_stays_usable(runner
 
 
 def test_results_are_complete_and_plain(runner):
-    rs = runner.run_batch([(STRAIGHT, 2), (ActionParams(x_mm=-5.0, theta_deg=0.0), 2)])
+    rs = [runner.run(STRAIGHT, 2), runner.run(ActionParams(x_mm=-5.0, theta_deg=0.0), 2)]
     for r in rs:
         assert r.reason in REASONS
         assert r.success == (r.reason == "inserted")

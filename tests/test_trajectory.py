@@ -7,14 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pih_drake.cell.kinematics import JointLimits, UnreachableError, fk, load_ur5
+from pih_drake.cell.kinematics import JointLimits, UnreachableError, fk, load_arm_file
 from pih_drake.cell.scenario import Scenario, load_scenario, scenario_from_data
-from pih_drake.config import ConfigError, from_dict
+from pih_drake.config import ConfigError, load_yaml
 from pih_drake.params import ActionParams, ParameterError, ParameterGrid
 from pih_drake.trajectory.movements import (
+    DEFAULT_MOTION,
     MotionTiming,
     PathGeometry,
     PlanningError,
+    default_timing,
     flange_poses,
     follow_branch,
     joint_path,
@@ -203,7 +205,7 @@ def test_ideal_rotation_lifts_off_a_face_touch_and_presses_into_the_bore_from_in
 # --- timing ------------------------------------------------------------------------------
 @pytest.mark.parametrize("profile", ["trapezoid", "quintic"])
 def test_poses_and_velocities_are_continuous_and_limits_hold(profile):
-    timing = MotionTiming(profile=profile)
+    timing = dataclasses.replace(default_timing(), profile=profile)
     w_max, al_max = (
         math.radians(timing.angular_speed_deg_s),
         math.radians(timing.angular_accel_deg_s2),
@@ -259,7 +261,7 @@ def test_default_timing_is_brisk_and_the_trapezoid_reaches_its_speed_limit():
 @pytest.mark.parametrize("profile", ["trapezoid", "quintic"])
 def test_scalar_pose_at_equals_the_vectorised_poses(profile):
     for p in _random_params(10, seed=6):
-        path = plan_insertion(p, timing=MotionTiming(profile=profile))
+        path = plan_insertion(p, timing=dataclasses.replace(default_timing(), profile=profile))
         t = np.concatenate([np.linspace(-0.1, path.duration + 0.1, 301), path.segment_times])
         X = path.poses_at(t)
         for ti, Xi in zip(t, X):
@@ -280,8 +282,17 @@ def test_sampling_covers_the_whole_path_at_the_rate():
 
 
 # --- configuration and bad input -------------------------------------------------------------
-def test_default_motion_yaml_matches_the_dataclass_defaults():
-    assert load_motion() == MotionTiming()
+def test_every_motion_and_geometry_default_is_written_once_in_the_yaml(tmp_path):
+    names = [f.name for f in dataclasses.fields(MotionTiming)]
+    assert all(f.default is dataclasses.MISSING for f in dataclasses.fields(MotionTiming))
+    assert all(f.default is dataclasses.MISSING for f in dataclasses.fields(PathGeometry))
+    assert list(load_yaml(DEFAULT_MOTION)) == names
+    f = tmp_path / "m.yaml"
+    f.write_text("profile: quintic\n")  # a file names only what differs
+    assert load_motion(f) == dataclasses.replace(load_motion(), profile="quintic")
+    sc = load_scenario()
+    g = PathGeometry.from_scenario(sc)
+    assert (g.pipe_radius_m, g.bore_radius_m) == (sc.pipe.radius_m, sc.fitting.bore_radius_m)
 
 
 def test_bad_parameters_are_one_line_errors():
@@ -298,20 +309,25 @@ def test_bad_parameters_are_one_line_errors():
 
 
 def test_bad_timing_and_depth_are_one_line_errors(tmp_path):
+    timing = default_timing()
     with pytest.raises(ConfigError, match=r"linear_speed_m_s must be in \[1e-06, 1\], got -0.1"):
-        MotionTiming(linear_speed_m_s=-0.1)
+        dataclasses.replace(timing, linear_speed_m_s=-0.1)
     with pytest.raises(ConfigError, match="angular_speed_deg_s must be in"):
-        MotionTiming(angular_speed_deg_s=float("nan"))
-    with pytest.raises(ConfigError, match="profile must be one of"):
-        from_dict(MotionTiming, {"profile": "cubic"})
+        dataclasses.replace(timing, angular_speed_deg_s=float("nan"))
     f = tmp_path / "m.yaml"
+    f.write_text("profile: cubic\n")
+    with pytest.raises(ConfigError, match="m.yaml: profile must be one of"):
+        load_motion(f)
     f.write_text("approach_distance: 0.01\n")
     with pytest.raises(ConfigError, match="m.yaml: approach_distance is not a known key"):
         load_motion(f)
     with pytest.raises(PlanningError, match="insertion_depth_m must be <= the bore depth 0.02"):
-        plan_insertion(ActionParams(0, 0), timing=MotionTiming(insertion_depth_m=0.025))
+        plan_insertion(
+            ActionParams(0, 0), timing=dataclasses.replace(timing, insertion_depth_m=0.025)
+        )
+    short = dataclasses.replace(PathGeometry.from_scenario(load_scenario()), pipe_length_m=0.04)
     with pytest.raises(PlanningError, match="y_mm must be <= the pipe length"):
-        plan_insertion(ActionParams(0, 0, 0, 50.0), geometry=PathGeometry(pipe_length_m=0.04))
+        plan_insertion(ActionParams(0, 0, 0, 50.0), geometry=short)
 
 
 def test_trajectory_module_does_not_import_pydrake():
@@ -349,7 +365,7 @@ def test_joint_path_reproduces_the_tcp_path_and_respects_limits():
     assert q.shape == (len(times), 6) and len(times) == len(path.sample(250)[0])
     X = fk(q) @ sc.X_FT
     np.testing.assert_allclose(X, jp.X_BT, atol=1e-9)
-    kin = load_ur5()
+    kin = load_arm_file()
     assert np.all(jp.qd_max < kin.velocity) and np.all(np.abs(np.diff(q, axis=0)) < 0.05)
 
 
@@ -366,7 +382,7 @@ def test_q_seed_selects_the_nearest_branch_and_turn():
 @pytest.mark.slow
 def test_every_paper_grid_point_is_reachable_on_the_default_branch():
     sc = load_scenario()
-    kin = load_ur5()
+    kin = load_arm_file()
     grid = ParameterGrid.paper()
     qd_max = np.zeros(6)
     branches = set()
@@ -425,7 +441,7 @@ def test_unreachable_path_is_a_one_line_error():
 def test_joint_speed_and_position_limits_are_enforced():
     sc = load_scenario()
     path = plan_insertion(ActionParams(0.0, 30.0, 0.0), sc)
-    ur5 = load_ur5()
+    ur5 = load_arm_file()
 
     def with_limits(lo, hi, speed):
         limits = JointLimits(

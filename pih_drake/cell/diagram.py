@@ -1,9 +1,9 @@
-"""The robot cell as a Drake diagram: UR5, Robotiq 2F-85, pipe and spring-mounted fitting.
+"""The robot cell as a Drake diagram: UR arm, Robotiq 2F-85, pipe and spring-mounted fitting.
 
 ``build_cell(scenario)`` builds (once per process: Drake 1.51 leaks a plant per build) a
 discrete MultibodyPlant + SceneGraph diagram from a :class:`~pih_drake.cell.scenario.Scenario`:
 
-* ``models/cell.dmd.yaml`` places the table, the UR5 (base at ``poses.X_WB``), the gripper on
+* ``models/cell.dmd.yaml`` places the table, the arm (base at ``poses.X_WB``), the gripper on
   the flange, the feeder (slide frame at ``poses.X_WH``), the fitting and the pipe.
 * Added here, because model directives cannot express them: the ``tcp`` frame (``X_FT`` in the
   flange); the pipe on two prismatic joints ``pipe_grasp_x`` / ``pipe_grasp_y`` along the
@@ -16,7 +16,7 @@ discrete MultibodyPlant + SceneGraph diagram from a :class:`~pih_drake.cell.scen
 * Only the fitting can touch anything: collisions among the robot, gripper, pipe, table and
   feeder are filtered out (contact is the cost of a simulation).
 
-Free degrees of freedom: 6 arm joints (PD-controlled actuators, gains in ``models/ur5.urdf``),
+Free degrees of freedom: 6 arm joints (PD-controlled actuators, gains in the arm's URDF),
 the gripper's two finger joints (locked at the grasp width by :func:`set_grasp_width`), the
 fitting slide, and the two grasp-offset joints (locked). ``prepare_context`` does the locking.
 """
@@ -64,7 +64,9 @@ from pih_drake.config import ConfigError
 from pih_drake.resources import MODELS_DIR
 
 #: Arm joint names in DH order (q = DH theta).
-UR5_JOINTS = JOINT_NAMES
+ARM_JOINTS = JOINT_NAMES
+#: The arm's Drake model instance (models/cell.dmd.yaml), whichever arm the scenario names.
+ARM_INSTANCE = "ur5"
 FINGER_JOINTS = ("left_finger_joint", "right_finger_joint")
 GRASP_JOINTS = ("pipe_grasp_x", "pipe_grasp_y")
 #: Range of the grasp-offset joints (the paper's perturbation stays below 0.49 mm).
@@ -94,8 +96,9 @@ class Cell:
     meshcat: Meshcat | None = None
 
     @property
-    def ur5(self) -> ModelInstanceIndex:
-        return self.instances["ur5"]
+    def arm(self) -> ModelInstanceIndex:
+        """The arm's model instance (any of the scenario's arms)."""
+        return self.instances["arm"]
 
     def create_context(self) -> Context:
         """A fresh diagram context prepared by :func:`prepare_context` (zero grasp offset)."""
@@ -119,8 +122,8 @@ def _load_directives(scenario: Scenario):
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"models.directives: cannot load {path.name}: {first}") from None
     for d in directives.directives:
-        if d.add_model is not None and d.add_model.name == "ur5":
-            # The instance keeps its name "ur5"; its model is the scenario's arm.
+        if d.add_model is not None and d.add_model.name == ARM_INSTANCE:
+            # The instance keeps its directives name; its model is the scenario's arm.
             d.add_model.file = f"package://pih_drake/{load_arm(scenario.arm).urdf}"
         if d.add_model is not None:
             f = d.add_model.file
@@ -173,7 +176,7 @@ def _add_parts(plant: MultibodyPlant, parser: Parser, s: Scenario) -> None:
     table_xy = s.poses.table_xy_m
     welds = (
         ("table", "table", RigidTransform([table_xy[0], table_xy[1], s.poses.table_top_z_m])),
-        ("ur5", "base_link", _pose(s.poses.X_WB)),
+        (ARM_INSTANCE, "base_link", _pose(s.poses.X_WB)),
         ("feeder", "feeder", _pose(s.poses.X_WH)),
     )
     for model, frame, X in welds:
@@ -200,14 +203,15 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
     parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
     ProcessModelDirectives(directives, plant, parser)
     _add_parts(plant, parser, s)
+    # keyed by role: the arm's instance keeps its directives name, whichever arm it is
     inst = {
-        n: plant.GetModelInstanceByName(n)
-        for n in ("table", "ur5", "gripper", "feeder", "fitting", "pipe")
+        n: plant.GetModelInstanceByName(ARM_INSTANCE if n == "arm" else n)
+        for n in ("table", "arm", "gripper", "feeder", "fitting", "pipe")
     }
 
     # TCP in the flange, nominal pipe grasp in the TCP.
-    flange = plant.GetFrameByName("tool0", inst["ur5"])
-    plant.AddFrame(FixedOffsetFrame("flange", flange, RigidTransform(), inst["ur5"]))  # alias
+    flange = plant.GetFrameByName("tool0", inst["arm"])
+    plant.AddFrame(FixedOffsetFrame("flange", flange, RigidTransform(), inst["arm"]))  # alias
     tcp = plant.AddFrame(FixedOffsetFrame("tcp", flange, _pose(s.poses.X_FT), inst["gripper"]))
     grasp = plant.AddFrame(
         FixedOffsetFrame("grasp_nominal", tcp, _pose(s.poses.X_TP), inst["gripper"])
@@ -245,7 +249,7 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
     )
 
     if s.sim.gravity_compensation:
-        for n in ("ur5", "gripper", "pipe"):
+        for n in ("arm", "gripper", "pipe"):
             plant.set_gravity_enabled(inst[n], False)
 
     _filter_collisions(plant, scene_graph, inst)
@@ -256,7 +260,7 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
         )
     frames = {
-        "base": plant.GetFrameByName("base_link", inst["ur5"]),
+        "base": plant.GetFrameByName("base_link", inst["arm"]),
         "flange": flange,
         "tcp": tcp,
         "grasp_nominal": grasp,
@@ -270,7 +274,7 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
         scene_graph=scene_graph,
         instances=inst,
         frames=frames,
-        arm_joints=[plant.GetJointByName(n, inst["ur5"]) for n in UR5_JOINTS],
+        arm_joints=[plant.GetJointByName(n, inst["arm"]) for n in ARM_JOINTS],
         finger_joints=[plant.GetJointByName(n, inst["gripper"]) for n in FINGER_JOINTS],
         grasp_joints=[gx, gy],
         slide=slide,
@@ -281,7 +285,7 @@ def add_cell(builder: DiagramBuilder, scenario: Scenario | None = None, meshcat=
 def _filter_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, inst) -> None:
     """Only the fitting takes part in contact: exclude all pairs among everything else."""
     others = GeometrySet()
-    for n in ("table", "ur5", "gripper", "feeder", "pipe"):
+    for n in ("table", "arm", "gripper", "feeder", "pipe"):
         for b in plant.GetBodyIndices(inst[n]):
             others.Add(plant.GetCollisionGeometriesForBody(plant.get_body(b)))
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(others))
@@ -290,10 +294,10 @@ def _filter_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, inst) -> 
 def build_cell(scenario: Scenario | None = None, meshcat: Meshcat | None = None) -> Cell:
     """Build the cell diagram (call once per process; reuse contexts).
 
-    Exported diagram ports: inputs ``ur5.desired_state`` (12: q, v of the arm, DH order) and
-    ``ur5.actuation`` (6, feed-forward torque added to the PD output; unconnected = zero),
+    Exported diagram ports: inputs ``arm.desired_state`` (12: q, v of the arm, DH order) and
+    ``arm.actuation`` (6, feed-forward torque added to the PD output; unconnected = zero),
     ``applied_generalized_force`` (plant nv; unconnected = zero); outputs ``state``
-    (plant state), ``ur5.state`` and ``contact_results``.
+    (plant state), ``arm.state`` and ``contact_results``.
 
     Args:
         scenario: the cell; default ``load_scenario()``.
@@ -302,13 +306,13 @@ def build_cell(scenario: Scenario | None = None, meshcat: Meshcat | None = None)
     builder = DiagramBuilder()
     cell = add_cell(builder, scenario, meshcat)
     plant = cell.plant
-    builder.ExportInput(plant.get_desired_state_input_port(cell.ur5), "ur5.desired_state")
-    builder.ExportInput(plant.get_actuation_input_port(cell.ur5), "ur5.actuation")
+    builder.ExportInput(plant.get_desired_state_input_port(cell.arm), "arm.desired_state")
+    builder.ExportInput(plant.get_actuation_input_port(cell.arm), "arm.actuation")
     builder.ExportInput(
         plant.get_applied_generalized_force_input_port(), "applied_generalized_force"
     )
     builder.ExportOutput(plant.get_state_output_port(), "state")
-    builder.ExportOutput(plant.get_state_output_port(cell.ur5), "ur5.state")
+    builder.ExportOutput(plant.get_state_output_port(cell.arm), "arm.state")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     cell.diagram = builder.Build()
     cell.diagram.set_name("pih_drake_cell")
@@ -358,9 +362,9 @@ def set_grasp_width(cell: Cell, plant_context: Context, width_m: float) -> None:
 
 
 def set_arm_positions(cell: Cell, plant_context: Context, q: np.ndarray) -> None:
-    """Set the six UR5 joint angles (rad, DH order) and zero their rates."""
-    cell.plant.SetPositions(plant_context, cell.ur5, np.asarray(q, dtype=float))
-    cell.plant.SetVelocities(plant_context, cell.ur5, np.zeros(6))
+    """Set the six arm joint angles (rad, DH order) and zero their rates."""
+    cell.plant.SetPositions(plant_context, cell.arm, np.asarray(q, dtype=float))
+    cell.plant.SetVelocities(plant_context, cell.arm, np.zeros(6))
 
 
 def prepare_context(cell: Cell, plant_context: Context, dx_m: float = 0.0, dy_m: float = 0.0):
@@ -430,7 +434,7 @@ def solve_pipe_pose(
         p = X_HP.translation()
         ik.AddPositionConstraint(P, np.zeros(3), H, p, p)
         ik.AddOrientationConstraint(H, X_HP.rotation(), P, RotationMatrix(), 0.0)
-        plant.SetPositions(ctx, cell.ur5, np.asarray(q_guess, dtype=float))
+        plant.SetPositions(ctx, cell.arm, np.asarray(q_guess, dtype=float))
         guess = plant.GetPositions(ctx)
         prog = ik.get_mutable_prog()
         prog.AddQuadraticErrorCost(np.eye(len(guess)) * 1e-3, guess, ik.q())
@@ -452,8 +456,8 @@ def solve_pipe_pose(
             J = plant.CalcJacobianSpatialVelocity(
                 ctx, JacobianWrtVariable.kQDot, P, np.zeros(3), H, H
             )[:, [j.position_start() for j in cell.arm_joints]]
-            q = plant.GetPositions(ctx, cell.ur5) + np.linalg.lstsq(J, err, rcond=None)[0]
-            plant.SetPositions(ctx, cell.ur5, q)
-        return plant.GetPositions(ctx, cell.ur5).copy()
+            q = plant.GetPositions(ctx, cell.arm) + np.linalg.lstsq(J, err, rcond=None)[0]
+            plant.SetPositions(ctx, cell.arm, q)
+        return plant.GetPositions(ctx, cell.arm).copy()
     finally:
         plant.SetPositions(ctx, q_saved)

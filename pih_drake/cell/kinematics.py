@@ -37,7 +37,7 @@ ARMS_DIR = MODELS_DIR / "arms"
 #: Arms with a model file ``models/arms/<name>.yaml`` (the scenario's ``arm`` field).
 ARM_NAMES: tuple[str, ...] = ("ur5", "ur5e", "ur10e", "ur3e")
 DEFAULT_ARM = "ur5"
-DEFAULT_UR5_DH = ARMS_DIR / "ur5.yaml"
+DEFAULT_ARM_FILE = ARMS_DIR / f"{DEFAULT_ARM}.yaml"
 
 #: UR joint names in DH order (the URDFs' and ROS's names; q = DH theta).
 JOINT_NAMES: tuple[str, ...] = (
@@ -184,13 +184,9 @@ class ArmKinematics:
         return np.asarray(self.limits.velocity_rad_s, dtype=float)
 
 
-#: The UR5 was the first (and long the only) arm; the name stays for callers.
-UR5Kinematics = ArmKinematics
-
-
-def load_ur5(path: str | Path | None = None) -> ArmKinematics:
-    """Load an arm model file strictly (default models/arms/ur5.yaml)."""
-    p = Path(path) if path is not None else DEFAULT_UR5_DH
+def load_arm_file(path: str | Path | None = None) -> ArmKinematics:
+    """Load an arm model file strictly (default that of ``DEFAULT_ARM``, models/arms/ur5.yaml)."""
+    p = Path(path) if path is not None else DEFAULT_ARM_FILE
     data = load_yaml(p)  # its errors name the file already
     try:
         return from_dict(ArmKinematics, data)
@@ -206,12 +202,12 @@ def load_arm(name: str = DEFAULT_ARM) -> ArmKinematics:
     if name not in ARM_NAMES:
         raise ConfigError(f"arm must be one of {', '.join(ARM_NAMES)}, got {name!r}")
     if name not in _ARMS:
-        _ARMS[name] = load_ur5(ARMS_DIR / f"{name}.yaml")
+        _ARMS[name] = load_arm_file(ARMS_DIR / f"{name}.yaml")
     return _ARMS[name]
 
 
-def default_ur5() -> ArmKinematics:
-    """The default arm, the UR5 (cached)."""
+def default_arm() -> ArmKinematics:
+    """The default arm, ``DEFAULT_ARM`` (cached)."""
     return load_arm(DEFAULT_ARM)
 
 
@@ -239,7 +235,7 @@ def dh_transform(theta, d, a, alpha) -> np.ndarray:
 
 def fk(q, kin: ArmKinematics | None = None) -> np.ndarray:
     """Pose of the flange F in the base B: ``q`` of shape (..., 6) -> (..., 4, 4)."""
-    kin = kin or default_ur5()
+    kin = kin or default_arm()
     q = np.asarray(q, dtype=float)
     if q.shape[-1] != 6:
         raise KinematicsError(f"q must have 6 joint values in its last axis, got {q.shape}")
@@ -252,7 +248,7 @@ def fk(q, kin: ArmKinematics | None = None) -> np.ndarray:
 
 def fk_frames(q, kin: ArmKinematics | None = None) -> np.ndarray:
     """Poses of DH frames 0..6 in B for one configuration ``q`` (6,) -> (7, 4, 4)."""
-    kin = kin or default_ur5()
+    kin = kin or default_arm()
     out = [np.eye(4)]
     for i in range(6):
         out.append(out[-1] @ dh_transform(q[i], kin.d[i], kin.a[i], kin.alpha[i]))
@@ -332,7 +328,7 @@ def ik(X_BF, kin: ArmKinematics | None = None, q6_singular: float = 0.0):
         (-pi, pi], indexed by branch (``BRANCH_NAMES``), and a boolean (8,) / (N, 8) mask of
         the branches that exist (a pose out of reach has none). Invalid entries are NaN.
     """
-    kin = kin or default_ur5()
+    kin = kin or default_arm()
     T, single = _as_pose_stack(X_BF)
     T60 = _inv(T)
     sols = [_ik_branch(T, T60, kin, b, q6_singular) for b in range(8)]
@@ -347,7 +343,7 @@ def ik_branch(X_BF, branch: int, kin: ArmKinematics | None = None, q6_singular: 
     """The solution of one branch: ``(q (..., 6), valid (...))``, NaN where it does not exist."""
     if not (isinstance(branch, (int, np.integer)) and 0 <= branch < 8):
         raise KinematicsError(f"branch must be an integer in [0, 7], got {branch!r}")
-    kin = kin or default_ur5()
+    kin = kin or default_arm()
     T, single = _as_pose_stack(X_BF)
     q, ok = _ik_branch(T, _inv(T), kin, int(branch), q6_singular)
     if single:
@@ -428,7 +424,7 @@ def follow_branch(
         UnreachableError: a pose has no solution on the branch, or a joint position or
             velocity limit is broken (one line, with the time and joint).
     """
-    kin = kin or default_ur5()
+    kin = kin or default_arm()
     times = np.asarray(times, dtype=float)
     if q_seed is not None:
         seed = np.asarray(q_seed, dtype=float)

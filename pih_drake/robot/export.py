@@ -43,8 +43,9 @@ from pih_drake.cell.kinematics import (
     pose_vector,
 )
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
-from pih_drake.config import ConfigError, load_yaml, to_dict
+from pih_drake.config import ConfigError, to_dict
 from pih_drake.params import ActionParams, ParameterError
+from pih_drake.sim.settings import ForceLimitN, ForceWindowS, SimSettings, load_sim_settings
 from pih_drake.trajectory.movements import (
     InsertionPath,
     MotionTiming,
@@ -68,8 +69,6 @@ MOVEJ_SPEED = 0.25
 STOP_DECEL_RAD_S2 = 4.0
 #: Largest distance of any joint from the path's first sample at which the program starts.
 START_TOLERANCE_DEG = 5.0
-#: The simulator's settings, whose force limit the robot keeps too.
-DEFAULT_SIM = MODELS_DIR / "default_sim.yaml"
 #: The gripper whose mass the payload counts (models/cell.dmd.yaml welds it to the flange).
 GRIPPER_SDF = MODELS_DIR / "robotiq_2f85.sdf"
 
@@ -79,18 +78,17 @@ GRIPPER_SDF = MODELS_DIR / "robotiq_2f85.sdf"
 class ForceGuard:
     """Stop when the TCP force magnitude, averaged over ``window_s``, exceeds ``limit_N``.
 
-    The simulator calls an episode a failure (``excessive_force``) at the same numbers
-    (models/default_sim.yaml ``force_limit_N``, ``force_window_s``).
+    The simulator calls an episode a failure (``excessive_force``) at the same numbers: the
+    guard is made from the simulator settings (``from_settings``), validated there.
     """
 
-    limit_N: float = 150.0
-    window_s: float = 0.01
+    limit_N: ForceLimitN
+    window_s: ForceWindowS
 
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.limit_N) and 1e-3 <= self.limit_N <= 1e6):
-            raise ConfigError(f"force_limit_N must be in [0.001, 1e+06], got {self.limit_N!r}")
-        if not (math.isfinite(self.window_s) and 0.0 <= self.window_s <= 1.0):
-            raise ConfigError(f"force_window_s must be in [0, 1], got {self.window_s!r}")
+    @classmethod
+    def from_settings(cls, settings: SimSettings) -> ForceGuard:
+        """The guard at the simulator's ``force_limit_N`` and ``force_window_s``."""
+        return cls(limit_N=settings.force_limit_N, window_s=settings.force_window_s)
 
     def samples(self, rate_hz: float) -> int:
         """Controller cycles averaged (at least one)."""
@@ -100,23 +98,10 @@ class ForceGuard:
 def load_force_guard(path: str | Path | None = None) -> ForceGuard:
     """The force guard of a simulator settings file (default models/default_sim.yaml).
 
-    Only ``force_limit_N`` and ``force_window_s`` are read (the simulator validates the rest).
+    Raises:
+        ConfigError: one line naming the file and the offending field.
     """
-    p = Path(path) if path is not None else DEFAULT_SIM
-    data = load_yaml(p) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{p.name}: must be a mapping")
-    kw = {}
-    for key, field in (("force_limit_N", "limit_N"), ("force_window_s", "window_s")):
-        if key in data:
-            v = data[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ConfigError(f"{p.name}: {key} must be a number, got {v!r}")
-            kw[field] = float(v)
-    try:
-        return ForceGuard(**kw)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
+    return ForceGuard.from_settings(load_sim_settings(path))
 
 
 def tool_payload(scenario: Scenario, gripper_sdf: str | Path = GRIPPER_SDF):

@@ -54,7 +54,7 @@ from pih_drake.cell import kinematics as K
 from pih_drake.cell.kinematics import DEFAULT_BRANCH, JointPath, follow_branch  # noqa: F401 (API)
 from pih_drake.cell.scenario import Scenario, load_scenario
 from pih_drake.cell.transforms import inv_pose
-from pih_drake.config import ConfigError, load_file
+from pih_drake.config import ConfigError, load_over_defaults
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.resources import MODELS_DIR
 from pih_drake.trajectory import clearance, section
@@ -77,8 +77,10 @@ class MotionTiming:
     """Distances and limits of the insertion motion (SI units: m, s, deg).
 
     Linear limits apply to the pipe end-face centre (origin of P); angular limits to the
-    rotation of movement 2. Defaults are brisk but within what a UR5 does comfortably, and
-    keep the contact phase short (simulation cost grows with simulated contact time).
+    rotation of movement 2. Every value is in models/default_motion.yaml (the one source of
+    the defaults: ``load_motion()``, or ``dataclasses.replace(default_timing(), ...)`` for a
+    variant); they are brisk but within what a UR5 does comfortably, and keep the contact
+    phase short (simulation cost grows with simulated contact time).
 
     Attributes:
         approach_distance_m: clearance, along z_H, between the pipe's leading rim point and
@@ -95,14 +97,14 @@ class MotionTiming:
             ``"quintic"`` (minimum-jerk, continuous acceleration, slower for equal limits).
     """
 
-    approach_distance_m: float = 0.015
-    insertion_depth_m: float = 0.015
-    linear_speed_m_s: float = 0.03
-    insertion_speed_m_s: float = 0.025
-    linear_accel_m_s2: float = 0.5
-    angular_speed_deg_s: float = 45.0
-    angular_accel_deg_s2: float = 360.0
-    profile: Literal["trapezoid", "quintic"] = "trapezoid"
+    approach_distance_m: float
+    insertion_depth_m: float
+    linear_speed_m_s: float
+    insertion_speed_m_s: float
+    linear_accel_m_s2: float
+    angular_speed_deg_s: float
+    angular_accel_deg_s2: float
+    profile: Literal["trapezoid", "quintic"]
 
     def __post_init__(self) -> None:
         checks = {
@@ -125,19 +127,23 @@ class MotionTiming:
 
 
 def load_motion(path: str | Path | None = None) -> MotionTiming:
-    """Load motion timing from YAML (default models/default_motion.yaml), strictly."""
-    return load_file(MotionTiming, path if path is not None else DEFAULT_MOTION)
+    """Motion timing: YAML file ``path`` over models/default_motion.yaml, strictly.
+
+    Raises:
+        ConfigError: one line naming the file and the offending field.
+    """
+    return load_over_defaults(MotionTiming, DEFAULT_MOTION, path)
 
 
 @dataclass(frozen=True)
 class PathGeometry:
-    """The part dimensions the planner needs (metres)."""
+    """The part dimensions the planner needs (metres): ``from_scenario(load_scenario())``."""
 
-    pipe_radius_m: float = 0.006
-    pipe_length_m: float = 0.120
-    bore_radius_m: float = 0.0064
-    bore_depth_m: float = 0.020
-    chamfer_m: float = 0.0
+    pipe_radius_m: float
+    pipe_length_m: float
+    bore_radius_m: float
+    bore_depth_m: float
+    chamfer_m: float
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> PathGeometry:

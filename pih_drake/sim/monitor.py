@@ -1,0 +1,144 @@
+"""The per-step monitor: measures the episode after every plant step, stops it when certain.
+
+``EpisodeMonitor`` is the Drake simulator's monitor: after each plant step it reads the pipe's
+pose in the moving hole frame, the fitting's travel, the contact force on the pipe and the
+TCP's lag behind its command, keeps the diagnostics of ``EpisodeResult``, and leaves the
+judgement to the pure rules of ``pih_drake.sim.outcome``; it returns ``ReachedTermination``
+once the outcome is certain.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from pih_drake.sim import outcome
+from pih_drake.sim.plan import EpisodePlan
+from pih_drake.sim.settings import SimSettings
+
+
+class EpisodeMonitor:
+    """Per-step outcome watcher of one episode on a rig (``pih_drake.sim.runner``)."""
+
+    def __init__(self, rig, settings: SimSettings, plan: EpisodePlan):
+        from pydrake.systems.framework import EventStatus
+
+        self._done = lambda: EventStatus.ReachedTermination(rig.diagram, self.reason)
+        self._ok = EventStatus.Succeeded
+        self.rig, self.st, self.rules = rig, settings, plan.rules
+        self.t0 = plan.wall_start_s
+        self.P, self.H = rig.frames["pipe_end"], rig.frames["hole"]
+        self.G = rig.frames["grasp_nominal"]
+        self.slide = rig.cell.slide
+        self.dt = dt = rig.time_step_s
+        # The command at every plant step (the monitor runs once per step).
+        end_s = plan.rules.end_s
+        self.n0 = round(plan.start_s / dt)
+        ts = np.minimum(np.arange(self.n0, int(math.ceil(end_s / dt)) + 2) * dt, end_s)
+        t_cmd, p_cmd = plan.cmd_times_s, plan.cmd_world_m
+        self.cmd = np.stack([np.interp(ts, t_cmd, p_cmd[:, j]) for j in range(3)], axis=1).tolist()
+        n = max(1, int(round(settings.force_window_s / dt)))
+        self.window = [0.0] * n
+        self.window_sum = 0.0
+        self.k = 0
+        self.reason = ""
+        self.message = ""
+        self.depth = float("nan")
+        self.lateral = float("nan")
+        self.insert_depth = -math.inf  # none yet (NaN in the result)
+        self.peak_force = 0.0
+        self.peak_travel = 0.0
+        self.max_pen = 0.0
+        self.lag_since: float | None = None
+        self.contact_steps = 0
+        self.first_contact = float("nan")
+        self.last_step = self.n0 - 1
+        self.t_start = float(plan.start_s)
+
+    def __call__(self, context):
+        # Runs after every plant step: kept lean (locals, plain floats from .tolist());
+        # about 65 us a step (docs/simulation.md).
+        t = context.get_time()
+        # Judge only right after plant steps: the replay's publish events make the simulator
+        # stop (and call the monitor) between steps, and those calls must not count.
+        n = round(t / self.dt)
+        if n <= self.last_step or abs(t - n * self.dt) > 1e-9:
+            return self._ok()
+        self.last_step = n
+        pc = self.rig.plant_context
+        X_HP = self.P.CalcPose(pc, self.H).GetAsMatrix34().tolist()
+        depth, lateral = -X_HP[2][3], math.hypot(X_HP[0][3], X_HP[1][3])
+        self.depth, self.lateral = depth, lateral
+        if not outcome.finite_state(depth, lateral):
+            self.reason, self.message = "sim_error", f"non-finite state at t={t:.3f} s"
+            return self._done()
+        travel = self.slide.get_translation(pc)
+        if travel > self.peak_travel:
+            self.peak_travel = travel
+        cr = self.rig.contact_port.Eval(pc)
+        if outcome.started_in_contact(
+            n == self.n0 + 1,
+            self.t_start,
+            cr.num_hydroelastic_contacts() + cr.num_point_pair_contacts(),
+        ):
+            self.reason = "restart"
+            return self._done()
+        f_avg = self._average_force(t, cr)
+        c = self.cmd[min(n - self.n0, len(self.cmd) - 1)]
+        gx, gy, gz = self.G.CalcPoseInWorld(pc).translation().tolist()
+        lag = math.sqrt((gx - c[0]) ** 2 + (gy - c[1]) ** 2 + (gz - c[2]) ** 2)
+        self.reason, self.insert_depth, self.lag_since = outcome.judge_step(
+            self.rules,
+            t,
+            n > self.n0,
+            depth,
+            lateral,
+            X_HP[2][2],
+            f_avg,
+            lag,
+            self.insert_depth,
+            self.lag_since,
+        )
+        if self.reason:
+            return self._done()
+        if time.perf_counter() - self.t0 > self.st.max_wall_s:
+            self.reason = "sim_error"
+            self.message = f"episode exceeded max_wall_s={self.st.max_wall_s:g} s at t={t:.3f} s"
+            return self._done()
+        return self._ok()
+
+    def _average_force(self, t: float, cr) -> float:
+        """Add this step's contact force on the pipe to the window; its mean (0 until full).
+
+        Also counts the contact steps, notes the first contact and, every
+        ``penetration_every`` steps, the penetration estimate.
+        """
+        rig, f = self.rig, 0.0
+        nh = cr.num_hydroelastic_contacts()
+        if nh:
+            pen_now = rig.pipe_E and self.k % self.st.penetration_every == 0
+            for i in range(nh):
+                info = cr.hydroelastic_contact_info(i)
+                f += math.hypot(*info.F_Ac_W().translational().tolist())
+                if pen_now:
+                    cs = info.contact_surface()
+                    e = cs.tri_e_MN() if cs.is_triangle() else cs.poly_e_MN()
+                    pmax = max(e.EvaluateAtVertex(v) for v in range(cs.num_vertices()))
+                    self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.rules.pipe_radius_m)
+        for i in range(cr.num_point_pair_contacts()):
+            f += math.hypot(*cr.point_pair_contact_info(i).contact_force().tolist())
+        if f > 0.0:
+            if self.contact_steps == 0:
+                self.first_contact = t
+            self.contact_steps += 1
+        w = self.window
+        slot = self.k % len(w)
+        self.window_sum += f - w[slot]
+        w[slot] = f
+        self.k += 1
+        f_avg = self.window_sum / len(w) if self.k >= len(w) else 0.0
+        if f_avg > self.peak_force:
+            self.peak_force = f_avg
+        return f_avg

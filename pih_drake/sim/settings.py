@@ -1,0 +1,64 @@
+"""The simulator's own numbers: ``SimSettings``, loaded from models/default_sim.yaml.
+
+The YAML file is the one source of every default (the dataclass states none): a settings
+file names only what differs from it, and ``load_sim_settings()`` lays it over the defaults.
+docs/simulation.md explains each number and the evidence behind it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+from pih_drake.config import between, load_over_defaults
+from pih_drake.resources import MODELS_DIR
+
+DEFAULT_SIM = MODELS_DIR / "default_sim.yaml"
+
+#: Force limit of the protective stop, N (the robot's force guard keeps the same range).
+ForceLimitN = Annotated[float, between(1e-3, 1e6)]
+#: Averaging window of that force, s.
+ForceWindowS = Annotated[float, between(0.0, 1.0)]
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """The simulator's own numbers (every value in models/default_sim.yaml; units SI).
+
+    Attributes:
+        start_clearance_m: start the simulation (in movement 1 or 2) where the pipe, at its
+            actual grasp offset, could first come this close (>= both hydroelastic margins)
+            to the ideal fitting, by a 3D distance bound (``pih_drake.trajectory.clearance``);
+            the free approach before it is skipped. null: simulate the whole path.
+        early_success_depth_m: the insertion is certain, in any movement, once the whole end
+            face (its shallowest rim point) is this far past the entry face, inside the bore,
+            while the arm keeps up with its command. null: only at ``success_depth_m`` once
+            only straight motion is left.
+        penetration_every: estimate the penetration (a diagnostic, a Python loop) every n-th
+            step.
+    """
+
+    success_depth_m: Annotated[float, between(1e-4, 0.5)]
+    stop_at_success: bool
+    jam_lag_m: Annotated[float, between(1e-6, 0.1)]
+    jam_timeout_s: Annotated[float, between(0.0, 10.0)]
+    force_limit_N: ForceLimitN
+    force_window_s: ForceWindowS
+    settle_s: Annotated[float, between(0.0, 10.0)]
+    max_wall_s: Annotated[float, between(1e-3, 1e5)]
+    time_step_s: Annotated[float | None, between(0, 0.01, lo_open=True, null=True)]
+    motion: str | None
+    record_fps: Annotated[float, between(1.0, 1000.0)]
+    start_clearance_m: Annotated[float | None, between(0.0, 0.01, null=True)]
+    early_success_depth_m: Annotated[float | None, between(1e-4, 0.5, null=True)]
+    penetration_every: Annotated[int, between(1, 1000)]
+
+
+def load_sim_settings(path: str | Path | None = None) -> SimSettings:
+    """Simulator settings: YAML file ``path`` over models/default_sim.yaml, strictly.
+
+    Raises:
+        ConfigError: one line naming the file and the offending field.
+    """
+    return load_over_defaults(SimSettings, DEFAULT_SIM, path)
