@@ -1,6 +1,7 @@
 """Episode cost: build time, wall time per episode, real-time factor, memory.
 
     nice python -m benchmarks.bench_episode [--episodes 50] [--leak 500] [--compare 40]
+    nice python -m benchmarks.bench_episode --against DIR [--against-random 40]
 
 Prints the diagram build time, the median / p90 wall time per episode over random points of
 ParameterGrid.paper() (random seeds), the real-time factor (simulated / wall time), the
@@ -13,14 +14,29 @@ whole free approach simulated, success only at 10 mm, penetration every 5th step
 default runner, interleaved episode by episode, on the successful tilted insertion of the
 paper study's chosen set (x = -0.588 mm, theta = 28.64 deg, phi = 0; 10 seeds) and on N random
 grid points; wall and CPU time.
+
+``--against DIR`` compares this tree's code with another checkout of the project (e.g.
+``git worktree add /tmp/old <commit>``) and does nothing else: a worker process runs the
+other checkout's ``EpisodeRunner`` (``PYTHONPATH=DIR``), episode by episode interleaved with
+this process's runner, on the tilted success (10 seeds), gross misses (x = +-5 mm, 5 seeds
+each) and ``--against-random`` random grid points with random seeds. Every field of
+``EpisodeResult`` but the wall time must be equal (NaN equal to NaN): the count of equal
+results is printed, with the first difference; then wall and CPU time per episode and
+wall time per simulated plant step, of both.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import resource
+import subprocess
+import sys
 import time
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 
@@ -40,7 +56,14 @@ def main() -> None:
     ap.add_argument("--leak", type=int, default=500)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--compare", type=int, default=40)
+    ap.add_argument("--against", type=Path, help="another checkout to compare results with")
+    ap.add_argument("--against-random", type=int, default=40)
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.serve:
+        return serve()
+    if a.against is not None:
+        return against(a.against, a.against_random, a.seed)
 
     rss0 = rss_mb()
     t0 = time.perf_counter()
@@ -155,6 +178,133 @@ def compare(after, grid, n: int, seed: int) -> None:
             f"{steps.min():.0f}-{steps.max():.0f} plant steps, {contact.min():.0f}-"
             f"{contact.max():.0f} of them with contact force"
         )
+
+
+def serve() -> None:
+    """Worker of ``--against``: run ``[x, theta, phi, y, seed]`` lines from stdin.
+
+    Answers each with the result's dict and its CPU time, one JSON line (NaN as NaN).
+    """
+    import pih_drake
+    from pih_drake.params import ActionParams
+    from pih_drake.sim.runner import EpisodeRunner
+
+    runner = EpisodeRunner()
+    spent = _time_monitor()
+    print(json.dumps({"package": str(Path(pih_drake.__file__).parent)}), flush=True)
+    for line in sys.stdin:
+        *p, seed = json.loads(line)
+        c0, m0 = time.process_time(), spent[0]
+        r = runner.run(ActionParams(*p), int(seed))
+        d = r.to_dict() | {"cpu_s": time.process_time() - c0, "monitor_s": spent[0] - m0}
+        print(json.dumps(d), flush=True)
+
+
+def _time_monitor() -> list[float]:
+    """Wrap the per-step monitor's ``__call__`` to sum its CPU time (in a one-item list).
+
+    The monitor is ``pih_drake.sim.monitor.EpisodeMonitor``, or ``_Monitor`` in
+    ``pih_drake.sim.runner`` before the runner was split.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("pih_drake.sim.monitor") is not None:
+        from pih_drake.sim.monitor import EpisodeMonitor as cls
+    else:
+        from pih_drake.sim.runner import _Monitor as cls
+    spent, base = [0.0], cls.__call__
+
+    def timed(self, context):
+        c0 = time.process_time()
+        try:
+            return base(self, context)
+        finally:
+            spent[0] += time.process_time() - c0
+
+    cls.__call__ = timed
+    return spent
+
+
+def _same(a: dict, b: dict) -> str:
+    """The first key whose values differ (the measured times aside), or ""."""
+    for k in sorted((set(a) | set(b)) - {"wall_time_s", "cpu_s", "monitor_s"}):
+        x, y = a.get(k, "<missing>"), b.get(k, "<missing>")
+        nan = isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y)
+        if x != y and not nan:
+            return f"{k}: {x!r} against {y!r}"
+    return ""
+
+
+def against(other: Path, n_random: int, seed: int) -> None:
+    """Results and cost of this tree's runner against another checkout's, interleaved."""
+    from pih_drake.params import ActionParams
+    from pih_drake.sim.runner import EpisodeRunner
+
+    env = dict(os.environ, PYTHONPATH=str(other.resolve()))
+    worker = subprocess.Popen(
+        [sys.executable, str(Path(__file__).resolve()), "--serve"],
+        cwd=other,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    print(f"before: {json.loads(worker.stdout.readline())['package']}")
+    runner = EpisodeRunner()
+    spent = _time_monitor()
+    grid = ParameterGrid.paper()
+    rng = np.random.default_rng(seed + 2)
+    tilted = (-0.5882352941176472, 28.636363636363637, 0.0, 10.0)
+    jobs = [(*tilted, s) for s in range(10)]
+    jobs += [(x, 0.0, 0.0, 10.0, s) for x in (5.0, -5.0) for s in range(5)]
+    for i, s in zip(rng.integers(0, len(grid), n_random), rng.integers(0, 2**31 - 1, n_random)):
+        p = grid.params(int(i))
+        jobs.append((p.x_mm, p.theta_deg, p.phi_deg, p.y_mm, int(s)))
+    rows, diffs, reasons = [], [], Counter()
+    dt = runner.time_step_s
+    for job in jobs:
+        worker.stdin.write(json.dumps(job) + "\n")
+        worker.stdin.flush()
+        c0, m0 = time.process_time(), spent[0]
+        r = runner.run(ActionParams(*job[:4]), job[4])
+        after = r.to_dict() | {"cpu_s": time.process_time() - c0, "monitor_s": spent[0] - m0}
+        before = json.loads(worker.stdout.readline())
+        why = _same(before, after)
+        if why:
+            diffs.append(f"{job}: {why}")
+        reasons[r.reason] += 1
+        steps = max(1.0, (r.sim_time_s - r.start_time_s) / dt)
+        rows.append(
+            (
+                before["wall_time_s"],
+                after["wall_time_s"],
+                before["cpu_s"],
+                after["cpu_s"],
+                before["monitor_s"],
+                after["monitor_s"],
+                steps,
+            )
+        )
+    worker.stdin.close()
+    worker.wait()
+    A = np.array(rows)
+    print(f"{len(jobs) - len(diffs)}/{len(jobs)} results equal in every field but the wall time")
+    print(f"outcomes: {dict(reasons)}")
+    for d in diffs[:5]:
+        print(f"  differs: {d}")
+    print(
+        f"wall per episode median before {np.median(A[:, 0]):.4f} s, after "
+        f"{np.median(A[:, 1]):.4f} s ({A[:, 0].sum() / A[:, 1].sum():.3f}x in total); CPU "
+        f"median before {np.median(A[:, 2]):.4f} s, after {np.median(A[:, 3]):.4f} s "
+        f"({A[:, 2].sum() / A[:, 3].sum():.3f}x)"
+    )
+    steps = A[:, 6].sum()
+    print(
+        f"CPU per simulated plant step, in total: before {A[:, 2].sum() / steps * 1e6:.1f} us, "
+        f"after {A[:, 3].sum() / steps * 1e6:.1f} us; of it in the per-step monitor: before "
+        f"{A[:, 4].sum() / steps * 1e6:.2f} us, after {A[:, 5].sum() / steps * 1e6:.2f} us "
+        f"({int(steps)} steps each)"
+    )
 
 
 if __name__ == "__main__":
