@@ -114,10 +114,9 @@ def test_a_certain_success_comes_before_a_jam_and_a_force_stop_before_both():
 
 
 def test_a_late_start_in_contact_restarts_and_a_non_finite_state_is_an_error():
-    assert O.started_in_contact(True, 0.5, 1)
-    assert not O.started_in_contact(True, 0.0, 1)  # already simulating the whole path
-    assert not O.started_in_contact(False, 0.5, 1)
-    assert not O.started_in_contact(True, 0.5, 0)
+    assert O.started_in_contact(0.5, 1)
+    assert not O.started_in_contact(0.0, 1)  # already simulating the whole path
+    assert not O.started_in_contact(0.5, 0)
     assert O.finite_state(0.0, 0.0)
     assert not O.finite_state(math.nan, 0.0) and not O.finite_state(0.0, math.inf)
 

@@ -28,6 +28,7 @@ from pih_drake.config import (
     ConfigError,
     between,
     from_dict,
+    load_over_defaults,
     load_yaml,
     merge,
     nonnegative,
@@ -303,11 +304,4 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     Raises:
         ConfigError: one line naming the file and the offending field.
     """
-    if path is None:
-        return scenario_from_data(None)
-    p = Path(path)
-    data = load_yaml(p)  # its errors name the file already
-    try:
-        return scenario_from_data(data)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
+    return load_over_defaults(Scenario, DEFAULT_SCENARIO, path)

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from pih_drake.sim import outcome
+from pih_drake.sim.outcome import finite_state, judge_step, started_in_contact
 from pih_drake.sim.plan import EpisodePlan
 from pih_drake.sim.settings import SimSettings
 
@@ -71,25 +71,22 @@ class EpisodeMonitor:
         X_HP = self.P.CalcPose(pc, self.H).GetAsMatrix34().tolist()
         depth, lateral = -X_HP[2][3], math.hypot(X_HP[0][3], X_HP[1][3])
         self.depth, self.lateral = depth, lateral
-        if not outcome.finite_state(depth, lateral):
+        if not finite_state(depth, lateral):
             self.reason, self.message = "sim_error", f"non-finite state at t={t:.3f} s"
             return self._done()
         travel = self.slide.get_translation(pc)
         if travel > self.peak_travel:
             self.peak_travel = travel
         cr = self.rig.contact_port.Eval(pc)
-        if outcome.started_in_contact(
-            n == self.n0 + 1,
-            self.t_start,
-            cr.num_hydroelastic_contacts() + cr.num_point_pair_contacts(),
-        ):
+        nh, npp = cr.num_hydroelastic_contacts(), cr.num_point_pair_contacts()
+        if n == self.n0 + 1 and started_in_contact(self.t_start, nh + npp):
             self.reason = "restart"
             return self._done()
-        f_avg = self._average_force(t, cr)
+        f_avg = self._average_force(t, cr, nh, npp)
         c = self.cmd[min(n - self.n0, len(self.cmd) - 1)]
         gx, gy, gz = self.G.CalcPoseInWorld(pc).translation().tolist()
         lag = math.sqrt((gx - c[0]) ** 2 + (gy - c[1]) ** 2 + (gz - c[2]) ** 2)
-        self.reason, self.insert_depth, self.lag_since = outcome.judge_step(
+        self.reason, self.insert_depth, self.lag_since = judge_step(
             self.rules,
             t,
             n > self.n0,
@@ -109,14 +106,16 @@ class EpisodeMonitor:
             return self._done()
         return self._ok()
 
-    def _average_force(self, t: float, cr) -> float:
+    def _average_force(self, t: float, cr, nh: int, npp: int) -> float:
         """Add this step's contact force on the pipe to the window; its mean (0 until full).
+
+        ``cr``: the step's contact results, with ``nh`` hydroelastic and ``npp`` point
+        contacts (only the fitting touches anything).
 
         Also counts the contact steps, notes the first contact and, every
         ``penetration_every`` steps, the penetration estimate.
         """
         rig, f = self.rig, 0.0
-        nh = cr.num_hydroelastic_contacts()
         if nh:
             pen_now = rig.pipe_E and self.k % self.st.penetration_every == 0
             for i in range(nh):
@@ -127,7 +126,7 @@ class EpisodeMonitor:
                     e = cs.tri_e_MN() if cs.is_triangle() else cs.poly_e_MN()
                     pmax = max(e.EvaluateAtVertex(v) for v in range(cs.num_vertices()))
                     self.max_pen = max(self.max_pen, pmax / rig.pipe_E * self.rules.pipe_radius_m)
-        for i in range(cr.num_point_pair_contacts()):
+        for i in range(npp):
             f += math.hypot(*cr.point_pair_contact_info(i).contact_force().tolist())
         if f > 0.0:
             if self.contact_steps == 0:

@@ -72,13 +72,14 @@ def finite_state(depth_m: float, lateral_m: float) -> bool:
     return math.isfinite(depth_m) and math.isfinite(lateral_m)
 
 
-def started_in_contact(first_step: bool, start_s: float, n_contacts: int) -> bool:
-    """A skipped approach that was not free: contact on the first step after a late start.
+def started_in_contact(start_s: float, n_contacts: int) -> bool:
+    """A skipped approach that was not free (asked on the first step of the simulation).
 
-    The contact results of that step are those of the starting configuration; the episode
-    is then simulated again from the path's start.
+    The contact results of the first step are those of the starting configuration (the
+    sampled results before it are the reset context's): any contact there after a late
+    start means the episode is simulated again from the path's start.
     """
-    return first_step and start_s > 0.0 and n_contacts > 0
+    return start_s > 0.0 and n_contacts > 0
 
 
 def force_stop(rules: OutcomeRules, force_avg_N: float, depth_m: float) -> str:
