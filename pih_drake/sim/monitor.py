@@ -26,7 +26,9 @@ class EpisodeMonitor:
         from pydrake.systems.framework import EventStatus
 
         self._done = lambda: EventStatus.ReachedTermination(rig.diagram, self.reason)
-        self._ok = EventStatus.Succeeded
+        # one status for every step that goes on (the simulator copies it): no new object
+        # a step
+        self._ok = EventStatus.Succeeded()
         self.rig, self.st, self.rules = rig, settings, plan.rules
         self.t0 = plan.wall_start_s
         self.P, self.H = rig.frames["pipe_end"], rig.frames["hole"]
@@ -65,7 +67,7 @@ class EpisodeMonitor:
         # stop (and call the monitor) between steps, and those calls must not count.
         n = round(t / self.dt)
         if n <= self.last_step or abs(t - n * self.dt) > 1e-9:
-            return self._ok()
+            return self._ok
         self.last_step = n
         pc = self.rig.plant_context
         X_HP = self.P.CalcPose(pc, self.H).GetAsMatrix34().tolist()
@@ -104,7 +106,7 @@ class EpisodeMonitor:
             self.reason = "sim_error"
             self.message = f"episode exceeded max_wall_s={self.st.max_wall_s:g} s at t={t:.3f} s"
             return self._done()
-        return self._ok()
+        return self._ok
 
     def _average_force(self, t: float, cr, nh: int, npp: int) -> float:
         """Add this step's contact force on the pipe to the window; its mean (0 until full).
