@@ -34,7 +34,6 @@ def trace(x_mm: float, theta_deg: float, phi_deg: float, seed: int, dt: float) -
     Rows: (t_s, contact_force_N, window_mean_force_N, depth_m, lateral_m, fitting_lift_m).
     """
     import pih_drake.sim.monitor as M
-    import pih_drake.sim.runner as S
 
     rows: list[tuple] = []
     base = M.EpisodeMonitor.__call__

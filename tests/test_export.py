@@ -11,9 +11,11 @@ from scipy.spatial.transform import Rotation
 
 from pih_drake.cell.kinematics import fk, pose_error
 from pih_drake.cell.scenario import load_scenario
+from pih_drake.config import ConfigError
 from pih_drake.params import ActionParams
 from pih_drake.robot.export import (
     build_export,
+    load_force_guard,
     main,
     parse_urscript,
     pose_vector,
@@ -222,6 +224,27 @@ def test_urscript_preamble_start_check_and_force_guard_carry_the_scenario_values
         pose_vector(ex.joints.X_BT[-1]),
         atol=1e-9,
     )
+
+
+def test_force_guard_keeps_the_simulators_limit_and_its_file_is_checked_by_the_schema(tmp_path):
+    from pih_drake.sim.settings import load_sim_settings
+
+    st = load_sim_settings()
+    guard = load_force_guard()
+    assert (guard.limit_N, guard.window_s) == (st.force_limit_N, st.force_window_s)
+    p = tmp_path / "sim.yaml"
+    p.write_text("force_limit_N: 120.0\n")
+    assert (
+        load_force_guard(p).limit_N == 120.0 and load_force_guard(p).window_s == st.force_window_s
+    )
+    p.write_text("force_window_s: 2.0\n")
+    with pytest.raises(
+        ConfigError, match=r"^sim.yaml: force_window_s must be in \[0, 1\], got 2.0$"
+    ):
+        load_force_guard(p)
+    p.write_text("force_limit_N: fast\n")
+    with pytest.raises(ConfigError, match="sim.yaml: force_limit_N must be a number"):
+        load_force_guard(p)
 
 
 def test_e_series_force_window_spans_five_cycles_and_the_json_says_ur5e():

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from pih_drake.params import ActionParams
 from pih_drake.sim.outcome import OutcomeRules
 from pih_drake.sim.perturbation import GraspPerturbation
 
@@ -17,6 +18,9 @@ class EpisodePlan:
     """One episode, planned: the arm's command, the rules it is judged by, where it starts.
 
     Attributes:
+        params: the action parameters (recorded in the result).
+        seed: the episode seed.
+        segments: the path's phases, ``(name, start_s, end_s)`` (the replay's caption).
         joint_path: the commanded joint path (a Drake ``PiecewisePolynomial``, q of the
             six arm joints; it holds the final configuration through the settle time).
         q_start: (6,) joint angles at the path's start, rad (used when ``start_s`` is 0).
@@ -31,6 +35,9 @@ class EpisodePlan:
         record: path of the replay to write, or None.
     """
 
+    params: ActionParams
+    seed: int
+    segments: list[tuple[str, float, float]]
     joint_path: Any
     q_start: np.ndarray
     cmd_times_s: np.ndarray

@@ -164,7 +164,7 @@ class EpisodeRunner:
                 message=str(e),
             )
         return self._simulate(
-            params, int(seed), pert, path, jp.times, jp.q, record, t0, planned=True
+            params, int(seed), pert, path, jp.times, jp.q, t0=t0, record=record, planned=True
         )
 
     def run_joint_path(
@@ -198,7 +198,9 @@ class EpisodeRunner:
         pert = perturbation if perturbation is not None else sample_perturbation(seed)
         times, q = np.asarray(times, float), np.asarray(q, float)
         cmd = (times, np.asarray(X_HP, float)) if X_HP is not None else None
-        return self._simulate(params, int(seed), pert, path, times, q, record, t0, cmd)
+        return self._simulate(
+            params, int(seed), pert, path, times, q, t0=t0, record=record, cmd=cmd
+        )
 
     # -- internals ------------------------------------------------------------------------
     def _recording_rig(self) -> _Rig:
@@ -243,33 +245,35 @@ class EpisodeRunner:
         dt = self.time_step_s
         return math.floor(path.first_contact_time(clearance, offset_m=pert.as_m()) / dt) * dt
 
-    def _simulate(
-        self, params, seed, pert, path, times, q, record, t0, cmd=None, planned=False
-    ) -> EpisodeResult:
+    def _plan(
+        self, params, seed, pert, path, times, q, *, t0, record, cmd=None, planned=False
+    ) -> EpisodePlan:
+        """The plan of an episode on joint path ``(times, q)``; raises on bad path data.
+
+        Args:
+            params, seed, pert: the episode's parameters, seed and grasp offsets.
+            path: the ``InsertionPath`` of ``params`` (phase times, first contact).
+            times, q: the joint path commanded, s and rad.
+            t0: ``time.perf_counter()`` at the episode's start.
+            record: replay path or None.
+            cmd: ``(times, X_HP)`` commanded poses of the nominal pipe end (default the
+                path's samples).
+            planned: the joint path is the plan of ``path`` (its free approach may be
+                skipped).
+        """
         from pydrake.trajectories import PiecewisePolynomial
 
-        rig = self._recording_rig() if record is not None else self._rig
-        st = self.settings
-        base = dict(params=params, seed=seed, perturbation=pert)
         T_end = float(times[-1])
         # Hold the final configuration for the settle time (zero-velocity end knots).
-        tt = np.r_[times, T_end + st.settle_s + 1.0]
-        qq = np.vstack([q, q[-1]]).T
-        try:
-            pp = PiecewisePolynomial.CubicShapePreserving(tt, qq, True)
-        except Exception as e:  # noqa: BLE001 - bad path data: not simulable
-            return EpisodeResult(
-                **base,
-                success=False,
-                reason="sim_error",
-                wall_time_s=time.perf_counter() - t0,
-                message=_one_line(e),
-            )
-        rig.source.UpdateTrajectory(pp)
+        tt = np.r_[times, T_end + self.settings.settle_s + 1.0]
+        pp = PiecewisePolynomial.CubicShapePreserving(tt, np.vstack([q, q[-1]]).T, True)
         # Commanded position of the nominal pipe end in world, at the path's sample times.
         t_cmd, X_HP = cmd if cmd is not None else path.sample()
         p_cmd = (self._X_WH[:3, :3] @ X_HP[:, :3, 3].T).T + self._X_WH[:3, 3]
-        plan = EpisodePlan(
+        return EpisodePlan(
+            params=params,
+            seed=seed,
+            segments=path.segments,
             joint_path=pp,
             q_start=q[0],
             cmd_times_s=t_cmd,
@@ -280,18 +284,46 @@ class EpisodeRunner:
             wall_start_s=t0,
             record=record,
         )
+
+    def _simulate(self, params, seed, pert, path, times, q, **plan_args) -> EpisodeResult:
+        """Plan (``_plan``, same arguments), simulate and judge one episode."""
+        try:
+            plan = self._plan(params, seed, pert, path, times, q, **plan_args)
+        except Exception as e:  # noqa: BLE001 - bad path data: not simulable
+            return EpisodeResult(
+                params,
+                seed,
+                False,
+                "sim_error",
+                perturbation=pert,
+                wall_time_s=time.perf_counter() - plan_args["t0"],
+                message=_one_line(e),
+            )
+        rig = self._recording_rig() if plan.record is not None else self._rig
+        rig.source.UpdateTrajectory(plan.joint_path)
         mon = self._advance(rig, plan)
         if mon.reason == "restart":  # in contact at the start: simulate the whole approach
             plan = dataclasses.replace(plan, start_s=0.0)
             mon = self._advance(rig, plan)
-        if record is not None:
+        if plan.record is not None:
             recording.stop_recording(rig.meshcat)
+        result = self._result(rig, plan, mon)
+        if plan.record is not None:
+            recording.write_replay(
+                rig.meshcat, rig.arrow_scales, plan.record, result, plan.segments, self.settings
+            )
+        return result
+
+    def _result(self, rig: _Rig, plan: EpisodePlan, mon: EpisodeMonitor) -> EpisodeResult:
+        """The episode's result from its plan and the monitor it stopped with."""
         reason = final_reason(plan.rules, mon.reason, mon.depth, mon.lateral)
         message = mon.message
         if reason == "sim_error" and mon.reason != "sim_error":
             message = "non-finite state"
-        result = EpisodeResult(
-            **base,
+        return EpisodeResult(
+            params=plan.params,
+            seed=plan.seed,
+            perturbation=plan.perturbation,
             success=reason == "inserted",
             reason=reason,
             depth_m=mon.depth,
@@ -304,12 +336,9 @@ class EpisodeRunner:
             sim_time_s=float(rig.context.get_time()),
             contact_time_s=mon.contact_steps * self.time_step_s,
             first_contact_s=mon.first_contact,
-            wall_time_s=time.perf_counter() - t0,
+            wall_time_s=time.perf_counter() - plan.wall_start_s,
             message=message,
         )
-        if record is not None:
-            recording.write_replay(rig.meshcat, rig.arrow_scales, record, result, path.segments, st)
-        return result
 
     def _advance(self, rig: _Rig, plan: EpisodePlan) -> EpisodeMonitor:
         """Reset the context to the episode's state at ``plan.start_s``, simulate to the end."""
