@@ -16,7 +16,7 @@ paper study's chosen set (x = -0.588 mm, theta = 28.64 deg, phi = 0; 10 seeds) a
 grid points; wall and CPU time.
 
 ``--against DIR`` compares this tree's code with another checkout of the project (e.g.
-``git worktree add /tmp/old <commit>``) and does nothing else: a worker process runs the
+``git worktree add ../old <commit>``) and does nothing else: a worker process runs the
 other checkout's ``EpisodeRunner`` (``PYTHONPATH=DIR``), episode by episode interleaved with
 this process's runner, on the tilted success (10 seeds), gross misses (x = +-5 mm, 5 seeds
 each) and ``--against-random`` random grid points with random seeds. Every field of
