@@ -50,12 +50,12 @@ from benchmarks.lib.peers import (
 )
 from pih_drake.learning import PAPER_BANDWIDTH, KDERepresentation, WilsonRepresentation
 from pih_drake.learning.adaptive import AdaptiveKDERepresentation
-from pih_drake.learning.history import rolling_success
+from pih_drake.learning.history import ROLLING_WINDOW, rolling_success
 from pih_drake.learning.online_cv import OnlineCVLearner
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation
 
 ROOT = Path(__file__).resolve().parents[1]
-WINDOW = 150
+WINDOW = ROLLING_WINDOW
 TARGET = 0.99
 #: checkpoints every 5 simulations up to here, then every ``--every``
 EARLY = 200

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from pih_drake.learning.binomial import wilson_interval
-from pih_drake.learning.history import figure4_crossings, rolling_success
+from pih_drake.learning.history import ROLLING_WINDOW, figure4_crossings, rolling_success
 from pih_drake.params import ParameterGrid
 from pih_drake.study.rundir import RunDir, SampleLog
 from pih_drake.study.selection import naive_summary
@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 #: The paper's Figure 4 numbers (iterations to 80 %, 90 % rolling success, < 2000 points).
 PAPER_FIG4 = {"kde": (633, 1610, 722), "wilson": (11668, 12773, None)}
-WINDOW = 150
+WINDOW = ROLLING_WINDOW
 
 
 def _find(name: str) -> Path:

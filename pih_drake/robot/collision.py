@@ -113,7 +113,7 @@ class _Checker:
         )
         # The base stands on the table: its own foot is not a collision.
         base = GeometrySet(
-            plant.GetCollisionGeometriesForBody(plant.GetBodyByName("base_link", cell.ur5))
+            plant.GetCollisionGeometriesForBody(plant.GetBodyByName("base_link", cell.arm))
         )
         manager.Apply(CollisionFilterDeclaration().ExcludeBetween(base, fixtures))
         self.diagram = builder.Build()
