@@ -30,6 +30,7 @@ from pih_drake.config import (
     to_dict,
 )
 from pih_drake.learning import KERNEL_REPRESENTATIONS, PAPER_BANDWIDTH, REPRESENTATIONS
+from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.learning.racing import RaceSettings
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
@@ -101,7 +102,8 @@ class LearnerConfig:
         lookahead: 1 = keep the next batch queued while the current one runs (workers never
             idle between rounds; the learner chooses without the outcomes of the batch in
             flight), 0 = strictly ask, simulate, tell (the paper's loop for batch size 1).
-        rolling_window: iterations of the rolling success rate (paper: 150).
+        rolling_window: iterations of the rolling success rate (paper: 150,
+            ``pih_drake.learning.history.ROLLING_WINDOW``).
         checkpoint_every: write the learner checkpoint every this many batches.
     """
 
@@ -114,7 +116,7 @@ class LearnerConfig:
     z: Annotated[float, between(0, 10, lo_open=True)] = 1.96
     batch_size: Annotated[int | None, between(1, 10000, null=True)] = None
     lookahead: Annotated[int, one_of(0, 1)] = 1
-    rolling_window: Annotated[int, between(1)] = 150
+    rolling_window: Annotated[int, between(1)] = ROLLING_WINDOW
     checkpoint_every: Annotated[int, between(1)] = 10
 
     def __post_init__(self) -> None:
@@ -181,8 +183,10 @@ class SurrogateConfig:
 
 
 @dataclass(frozen=True)
-class SimulatorConfig:
-    """Which simulator runs an episode.
+class BackendConfig:
+    """The ``simulator:`` section: which simulator backend runs an episode, and with what.
+
+    (Not pydrake's ``SimulatorConfig``, the integrator's settings: hence the name.)
 
     Attributes:
         backend: ``drake`` (``pih_drake.sim.runner.EpisodeRunner``, the physics) or ``surrogate``
@@ -309,7 +313,7 @@ class StudyConfig:
     iterations: Annotated[int, between(1, 10**8)] = 3000
     grid: GridConfig = field(default_factory=GridConfig)
     learner: LearnerConfig = field(default_factory=LearnerConfig)
-    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    simulator: BackendConfig = field(default_factory=BackendConfig)
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     naive: NaiveConfig = field(default_factory=NaiveConfig)
     resample: ResampleConfig = field(default_factory=ResampleConfig)
@@ -459,13 +463,7 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
         )
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
-    data = apply_overrides(data, overrides or {})
-    try:
-        cfg = from_dict(StudyConfig, data)
-        validate(cfg)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
-    return cfg
+    return config_from_data(apply_overrides(data, overrides or {}), where=p.name)
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
@@ -507,7 +505,7 @@ __all__ = [
     "PerturbationConfig",
     "ReportConfig",
     "ResampleConfig",
-    "SimulatorConfig",
+    "BackendConfig",
     "StudyConfig",
     "SurrogateConfig",
     "apply_overrides",

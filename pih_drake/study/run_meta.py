@@ -3,7 +3,7 @@
 run.json is read on every command that opens a run, and a run directory is data from
 anyone, so it is validated as strictly as a config: ``kind`` one of the run kinds, sessions
 and stages of the right types and ranges, ``config_sha256`` 64 hex digits, a replay file a
-relative path (checked inside the run directory by :func:`pih_drake.safe_files.inside`).
+relative path (checked inside the run directory by :func:`pih_drake.files.inside`).
 Top-level and session keys this version does not know (a newer version's provenance) are
 kept in the file and not interpreted; everything it does interpret is checked.
 """

@@ -3,7 +3,8 @@
 Layout of ``runs/<name>-<UTC time>/``::
 
     config.yaml         the resolved config (all defaults filled in, batch size frozen)
-    run.json            what was run: command lines, sessions with wall times, stage status
+    run.json            what was run: command lines, sessions with wall times, stage status,
+                        provenance (code versions, resolved scenario and simulator settings)
     learn.jsonl         append-only sample log, one JSON object per simulation
     learn.ckpt          learner checkpoint (the learner's .npz + JSON state), replaced atomically
     resample.jsonl      ... naive.jsonl, bandwidth.jsonl: the other stages' sample logs
@@ -19,7 +20,6 @@ so it is either the old or the new version, never half of one.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import fcntl
 import gzip
@@ -36,19 +36,21 @@ from typing import Any, BinaryIO
 import yaml
 
 from pih_drake.config import ConfigError, load_yaml, short_repr
-from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
-from pih_drake.params import PARAM_NAMES
-from pih_drake.safe_files import (
+from pih_drake.files import (
     UnsafeFile,
+    atomic_write_bytes,
+    atomic_write_text,
     check_regular,
+    fsync_folder,
     inside,
     naming,
     open_append,
     open_lock,
-    open_new,
     open_read,
     open_rewrite,
 )
+from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
+from pih_drake.params import PARAM_NAMES
 from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
 from pih_drake.study.rows import RowRules
 from pih_drake.study.run_meta import check_meta, log_stages, logs_of_other_kinds
@@ -66,38 +68,6 @@ class RunDirBusy(ConfigError):
 #: for the life of the process: the kernel releases a ``flock`` when its holder dies, so a
 #: SIGKILL never leaves a stale lock.
 _LOCKS: dict[str, int] = {}
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: temporary file, fsync, rename, fsync folder."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with naming(path), open_new(tmp) as f:  # O_EXCL | O_NOFOLLOW: never through a link
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):  # a full disk leaves no half-written temporary
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
 
 
 def _json_safe(value: Any) -> Any:
@@ -172,7 +142,7 @@ class SampleLog:
     ``<stage>.jsonl.gz``: it reads the same, and refuses to be written (gunzip it first).
 
     Reading is streamed, row by row, under limits (:data:`MAX_LOG_BYTES` on disk and
-    decompressed, :data:`MAX_LINE_BYTES` a line), through :mod:`pih_drake.safe_files` (no
+    decompressed, :data:`MAX_LINE_BYTES` a line), through :mod:`pih_drake.files` (no
     link followed, a regular file only).
 
     Args:
@@ -315,7 +285,7 @@ class SampleLog:
             f.flush()
             os.fsync(f.fileno())
         if new:
-            _fsync_dir(self.path.parent)
+            fsync_folder(self.path.parent)
 
 
 #: Config fields a run may change during its life: how it executes, how far it goes
@@ -359,7 +329,7 @@ def _check_entries(path: Path) -> None:
     """Refuse a run directory holding a link, or anything but regular files and folders.
 
     Checked when a run is opened, so that a planted link or FIFO stops the command before
-    it does any work (the opens check again: :mod:`pih_drake.safe_files`).
+    it does any work (the opens check again: :mod:`pih_drake.files`).
     """
     with os.scandir(path) as entries:
         for entry in entries:
@@ -423,10 +393,13 @@ class RunDir:
         run.lock()
         header = f"# Resolved config of a pih_drake {kind} run (python -m pih_drake.study).\n"
         atomic_write_text(path / cls.CONFIG, header + yaml.safe_dump(dump(cfg), sort_keys=False))
+        from pih_drake.study.provenance import run_provenance
+
         meta = {
             "kind": kind,
             "created": _utcnow(),
             "python": sys.version.split()[0],
+            "provenance": run_provenance(cfg),
             "sessions": [],
             "stages": {},
             "config_sha256": config_hash(config_identity(cfg)),
@@ -593,8 +566,11 @@ class RunDir:
         """Record a new session (the command now writing the run); returns its index.
 
         ``started_t`` is the Unix time: a session killed before :meth:`end_session` ends, for
-        the wall-time accounting, at its last log row (``t``).
+        the wall-time accounting, at its last log row (``t``). ``code`` is the session's
+        package, git, Drake and Python versions (``study.provenance``).
         """
+        from pih_drake.study.provenance import code_provenance
+
         meta = self.read_meta()
         now = _dt.datetime.now(_dt.UTC)
         meta["sessions"].append(
@@ -605,6 +581,7 @@ class RunDir:
                 "executor": workers,
                 "wall_s": 0.0,
                 "pid": os.getpid(),
+                "code": code_provenance(),
             }
         )
         self.write_meta(meta)

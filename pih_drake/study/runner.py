@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.params import ParameterGrid
 from pih_drake.study import learners
 from pih_drake.study.config import StudyConfig, naive_points
@@ -281,6 +282,11 @@ class LearnLoop:
         return self.learner
 
 
+def logged_batches(run: RunDir) -> list[list[dict]]:
+    """The complete batches of a run's learn log (an incomplete last one left out)."""
+    return _complete_batches(run.log("learn").read())
+
+
 def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid | None = None):
     """The learner of a run after its logged batches, and those batches (no simulation).
 
@@ -333,7 +339,7 @@ def run_keyed(
     executor: Executor,
     batch_size: int,
     progress: bool = True,
-    window: int = 150,
+    window: int = ROLLING_WINDOW,
 ) -> list[dict]:
     """Run the episodes of ``keys`` not yet in ``<stage>.jsonl``; return all rows of ``keys``.
 
