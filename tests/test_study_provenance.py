@@ -127,3 +127,30 @@ def test_a_session_under_other_code_and_changed_physics_are_named(tmp_path):
     meta["provenance"]["sim_settings_sha256"] = "0" * 64
     (change,) = provenance.physics_changes(meta, cfg)
     assert change.startswith("the simulator settings differ from the run's (sha256 000000000000")
+
+
+def test_provenance_recorded_afterwards_says_so_and_an_unknown_dirtiness_is_not_called_clean():
+    code = {"pih_drake": "0.1.0", "git": {"commit": "a" * 40, "dirty": None}, "python": "3.11"}
+    meta = {
+        "provenance": {
+            "code": code,
+            "recorded": "afterwards, from git history",
+            "scenario_sha256": "b" * 64,
+            "sim_settings_sha256": "c" * 64,
+        }
+    }
+    lines = provenance.describe(meta)
+    assert lines[0].startswith("pih_drake 0.1.0, git aaaaaaaaaaaa (dirty: not known)")
+    assert "recorded afterwards, from git history" in lines
+    clean = provenance.describe_code({**code, "git": {"commit": "a" * 40, "dirty": False}})
+    assert "dirty" not in clean
+
+
+def test_the_committed_paper_run_names_the_commit_that_made_it():
+    import json
+    from pathlib import Path
+
+    meta = json.loads((Path(__file__).parents[1] / "docs/runs/paper/run.json").read_text())
+    lines = provenance.describe(meta)
+    assert lines[0].split(", ")[1].startswith("git 424a54a9efb4")
+    assert any(line.startswith("recorded afterwards") for line in lines)

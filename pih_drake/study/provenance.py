@@ -13,7 +13,10 @@ Recorded when a run directory is created (``RunDir.create``):
   (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a glance. With the
   surrogate backend they are the physics of the run's replays only.
 
-Runs created before provenance was recorded have none; ``report`` says so in one line.
+Runs created before provenance was recorded have none; ``report`` says so in one line. The
+runs committed under docs/runs/ were given theirs afterwards from git history (the last
+commit before each run's first session, its dirtiness unknown, the scenario and settings that
+commit resolves); a ``recorded`` entry says so and ``report`` prints it.
 """
 
 from __future__ import annotations
@@ -111,7 +114,8 @@ def describe_code(code: dict) -> str:
     parts = [f"pih_drake {code.get('pih_drake', '?')}"]
     git = code.get("git")
     if git:
-        parts.append(f"git {git['commit'][:12]}" + (" (dirty)" if git.get("dirty") else ""))
+        state = {True: " (dirty)", None: " (dirty: not known)"}.get(git.get("dirty"), "")
+        parts.append(f"git {git['commit'][:12]}{state}")
     else:
         parts.append("no git checkout")
     parts.append(f"Drake {code['drake']}" if code.get("drake") else "no Drake")
@@ -137,6 +141,8 @@ def describe(meta: dict) -> list[str]:
         + f" (resolved, sha256 {prov.get('scenario_sha256', '?')[:12]}), simulator settings"
         + f" sha256 {prov.get('sim_settings_sha256', '?')[:12]} (both whole in run.json)",
     ]
+    if isinstance(prov.get("recorded"), str):  # provenance written after the run, not by it
+        lines.append(f"recorded {prov['recorded']}")
     first = describe_code(prov["code"])
     for i, s in enumerate(meta.get("sessions", [])):
         code = s.get("code")
