@@ -124,7 +124,9 @@ def test_a_scenario_with_an_infinite_pipe_mass_is_refused_by_the_exporter(tmp_pa
     out = tmp_path / "out"
     rc = export_main(["--params", "0", "10", "0", "--scenario", str(sc), "--out", str(out)])
     err = capsys.readouterr().err
-    assert rc == 2 and err.startswith("error: safety.payload_kg: must be in (0, 5], got inf"), err
+    # the scenario's own range check refuses it before the export's payload check would
+    assert rc == 2 and err.startswith("error: inf.yaml: pipe.mass_kg must be in (0, 50], got inf")
+    assert len(err.strip().splitlines()) == 1, err
     assert not out.exists()
 
 

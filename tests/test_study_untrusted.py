@@ -285,7 +285,16 @@ def _max_rss_mb(argv) -> tuple[int, list[str], float]:
     return done.returncode, lines[:-1], float(lines[-1])
 
 
-def test_a_gzip_bomb_is_refused_before_memory_grows(run):
+#: Memory a refused read may take beyond the CLI's own (a bomb read whole would take GBs).
+READ_MARGIN_MB = 150
+
+
+def _baseline_rss_mb(tmp_path) -> float:
+    """Peak memory of the CLI refusing a run directory that does not exist (its imports)."""
+    return _max_rss_mb(["report", str(tmp_path / "no-such-run")])[2]
+
+
+def test_a_gzip_bomb_is_refused_before_memory_grows(run, tmp_path):
     (run / "learn.jsonl").unlink()
     with gzip.open(run / "learn.jsonl.gz", "wb", compresslevel=9) as f:
         chunk = b" " * (1 << 20)
@@ -294,17 +303,19 @@ def test_a_gzip_bomb_is_refused_before_memory_grows(run):
     assert (run / "learn.jsonl.gz").stat().st_size < 2 << 20
     code, err, rss = _max_rss_mb(["report", str(run)])
     _one_line(code, err, "learn.jsonl.gz: a line longer than 65536 bytes")
-    assert rss < 400, rss  # today: the whole gigabyte in memory
+    base = _baseline_rss_mb(tmp_path)
+    assert rss < base + READ_MARGIN_MB, (rss, base)  # before: the whole gigabyte in memory
 
 
-def test_a_log_larger_than_the_limit_is_refused_by_its_size(run):
+def test_a_log_larger_than_the_limit_is_refused_by_its_size(run, tmp_path):
     from pih_drake.study.rundir import MAX_LOG_BYTES
 
     with open(run / "learn.jsonl", "r+b") as f:
         f.truncate(MAX_LOG_BYTES + 1)  # sparse: no disk used
     code, err, rss = _max_rss_mb(["report", str(run)])
     _one_line(code, err, f"learn.jsonl: {MAX_LOG_BYTES + 1} bytes, more than the")
-    assert rss < 400, rss
+    base = _baseline_rss_mb(tmp_path)
+    assert rss < base + READ_MARGIN_MB, (rss, base)
 
 
 def test_a_log_decompressing_past_the_limit_is_refused_in_one_line(run):
