@@ -29,6 +29,7 @@ from pih_drake.learning.learner import (
 from pih_drake.learning.naive import NaiveSampling
 from pih_drake.learning.normal import NormalApproxRepresentation
 from pih_drake.learning.online_cv import OnlineCVLearner  # noqa: E402
+from pih_drake.learning.stopping import StopConfig, StopDecision, StopRule, waiting_for
 from pih_drake.learning.wilson import WilsonRepresentation
 from pih_drake.learning.wilson_kde import WilsonKDERepresentation  # noqa: E402
 
@@ -53,6 +54,9 @@ __all__ = [
     "NormalApproxRepresentation",
     "OnlineCVLearner",
     "Representation",
+    "StopConfig",
+    "StopDecision",
+    "StopRule",
     "ResampleResult",
     "WilsonKDERepresentation",
     "WilsonRepresentation",
@@ -67,5 +71,6 @@ __all__ = [
     "rolling_success",
     "save_learner",
     "separated_best",
+    "waiting_for",
     "wilson_interval",
 ]

@@ -1,0 +1,320 @@
+"""The learning stopping rule against the paper's fixed budget: surrogates and the paper log.
+
+Run from the repository root (one core, low priority; about 5 minutes):
+
+    nice python -m benchmarks.bench_stopping              # 20 seeds per landscape
+    nice python -m benchmarks.bench_stopping --seeds 3    # smoke run
+
+1. **Surrogate landscapes** (``benchmarks/lib/landscapes.py``, known truth). Per landscape and
+   seed, one learning run as the study does it: the study's default learner
+   (``pih_drake.study.learners.make_learner``: KDE, online CV), batches of 4 with one batch
+   queued ahead (``LearnLoop``'s call order), episode seeds from ``study.seeds``. The rule
+   (``pih_drake.learning.stopping``) is evaluated after every batch; where it stops, its
+   candidates (the learner's ten separated best) are raced and certified by
+   ``pih_drake.learning.racing.plan`` exactly as ``study.runner.run_sequential_resample``
+   does; the same run goes on to the fixed 3000, whose candidates are raced the same way.
+   Reported: simulations in all (learning + race), the true success of the chosen set,
+   how often it was certified, and how often the rule's set is worse than the fixed
+   budget's by more than 0.5 percentage points.
+2. **The committed paper study** (``docs/runs/paper``, Drake): its 3000 logged outcomes fed to a
+   fresh learner in the logged batches: where the rule stops, its candidates with their
+   reference success (the naive map of docs/paper_reproduction.md), and the race on them
+   replayed from the committed re-sampling log (re-sampling seeds are keyed by grid point
+   and repetition, so a candidate's logged episodes are the ones the rule's race would run).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # a shared machine
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections import deque  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+
+from benchmarks.lib.landscapes import LANDSCAPES  # noqa: E402
+from pih_drake.learning.racing import RaceSettings, plan  # noqa: E402
+from pih_drake.learning.stopping import StopConfig, StopRule, replay  # noqa: E402
+from pih_drake.study import learners  # noqa: E402
+from pih_drake.study.config import LearnerConfig, StudyConfig  # noqa: E402
+from pih_drake.study.seeds import episode_seed  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Worse than the fixed budget's set by more than this (true success) counts as a loss.
+LOSS_PP = 0.005
+
+
+def study_config(seed: int, iterations: int, batch: int) -> StudyConfig:
+    """The default study (KDE, online CV, 10 candidates, sequential race) at a seed."""
+    return StudyConfig(
+        seed=seed,
+        iterations=iterations,
+        learner=dataclasses.replace(LearnerConfig(), batch_size=batch),
+    )
+
+
+def learn(landscape, cfg: StudyConfig, stop: StopConfig) -> dict:
+    """One learning run to ``cfg.iterations`` in ``LearnLoop``'s call order (lookahead 1).
+
+    Returns where the rule stopped and the candidates there and at the end of the budget.
+    """
+    grid, k = landscape.grid, cfg.resample.candidates
+    learner = learners.make_learner(cfg, grid)
+    rule = StopRule(stop, cfg.iterations)
+    queue: deque = deque()
+    asked = 0
+
+    def ask() -> None:
+        nonlocal asked
+        n = min(cfg.learner.batch_size, cfg.iterations - asked)
+        if n > 0:
+            queue.append((asked, np.asarray(learner.ask(n), dtype=int).reshape(-1)))
+            asked += n
+
+    ask()
+    ask()
+    told, at_stop, rule_s = 0, None, 0.0
+    while queue:
+        start, idx = queue.popleft()
+        out = [
+            landscape.simulate(int(i), episode_seed(cfg.seed, "learn", start + j))
+            for j, i in enumerate(idx)
+        ]
+        learner.tell(idx, np.array(out, dtype=bool))
+        told += len(idx)
+        if at_stop is None:
+            t0 = time.perf_counter()
+            decision = rule.observe(learner, told)
+            rule_s += time.perf_counter() - t0
+            if decision.stop:
+                at_stop = {"n": told, "cands": learners.best(learner, k), "reason": decision.reason}
+        ask()
+    return {
+        "stop": at_stop,
+        "fixed": {"n": told, "cands": learners.best(learner, k)},
+        "rule_s": rule_s,
+        "checks": len(rule.checks),
+    }
+
+
+def race(simulate, seed: int, cands, settings: RaceSettings) -> dict:
+    """``run_sequential_resample`` without files: plan, simulate what it needs, repeat."""
+    cands = [int(i) for i in cands]
+    outcomes: list[list[bool]] = [[] for _ in cands]
+    while True:
+        step = plan(outcomes, settings)
+        if step.done:
+            chosen = cands[step.chosen] if step.chosen is not None else None
+            return {
+                "episodes": sum(map(len, outcomes)),
+                "chosen": chosen,
+                "certified": step.certified,
+            }
+        for c, need in sorted(step.needed.items()):
+            for rep in range(len(outcomes[c]), need):
+                seed_c = episode_seed(seed, "resample", cands[c], rep)
+                outcomes[c].append(bool(simulate(cands[c], seed_c)))
+
+
+def surrogate_table(seeds: int, stop: StopConfig, iterations: int, batch: int) -> list[dict]:
+    settings = RaceSettings()
+    rows = []
+    for name, cls in LANDSCAPES.items():
+        land = cls()
+        runs = []
+        t0 = time.perf_counter()
+        for seed in range(seeds):
+            cfg = study_config(seed, iterations, batch)
+            r = learn(land, cfg, stop)
+            res = {"rule_s": r["rule_s"], "checks": r["checks"]}
+            for arm in ("stop", "fixed"):
+                at = r[arm] or r["fixed"]  # the rule never stopped: the cap is its stop
+                rc = race(land.simulate, seed, at["cands"], settings)
+                res[arm] = {
+                    "learn": at["n"],
+                    "total": at["n"] + rc["episodes"],
+                    "truth": float(land.truth[rc["chosen"]]),
+                    "certified": rc["certified"],
+                }
+            runs.append(res)
+        rows.append(summarise(name, land, runs, time.perf_counter() - t0))
+    return rows
+
+
+def summarise(name: str, land, runs: list[dict], wall_s: float) -> dict:
+    def arr(arm, key):
+        return np.array([r[arm][key] for r in runs], dtype=float)
+
+    worse = arr("stop", "truth") < arr("fixed", "truth") - LOSS_PP
+    false_cert = {
+        arm: float(np.mean(arr(arm, "certified").astype(bool) & (arr(arm, "truth") < 0.99)))
+        for arm in ("stop", "fixed")
+    }
+    checks = sum(r["checks"] for r in runs)
+    return {
+        "landscape": name,
+        "best_truth": float(land.truth.max()),
+        "seeds": len(runs),
+        "stop_learn_median": float(np.median(arr("stop", "learn"))),
+        "stop_learn_range": (int(arr("stop", "learn").min()), int(arr("stop", "learn").max())),
+        "stop_total_mean": float(arr("stop", "total").mean()),
+        "fixed_total_mean": float(arr("fixed", "total").mean()),
+        "saving": float(arr("fixed", "total").mean() / arr("stop", "total").mean()),
+        "stop_truth_mean": float(arr("stop", "truth").mean()),
+        "fixed_truth_mean": float(arr("fixed", "truth").mean()),
+        "stop_truth_min": float(arr("stop", "truth").min()),
+        "fixed_truth_min": float(arr("fixed", "truth").min()),
+        "stop_certified": float(arr("stop", "certified").mean()),
+        "fixed_certified": float(arr("fixed", "certified").mean()),
+        "false_cert_stop": false_cert["stop"],
+        "false_cert_fixed": false_cert["fixed"],
+        "worse": float(worse.mean()),
+        "rule_ms_per_check": 1e3 * sum(r["rule_s"] for r in runs) / max(checks, 1),
+        "rule_ms_per_run": 1e3 * float(np.mean([r["rule_s"] for r in runs])),
+        "wall_s": wall_s,
+    }
+
+
+def print_surrogate(rows: list[dict], stop: StopConfig, iterations: int) -> None:
+    print(f"## Surrogate landscapes: rule vs the fixed {iterations}\n")
+    print(f"rule: {stop}\n")
+    print(
+        "| landscape | seeds | rule stops at (median, range) | sims in all: rule / fixed |"
+        " saving | true success of the chosen set: rule / fixed (mean, min) |"
+        " certified: rule / fixed | false certificates: rule / fixed |"
+        " rule worse by > 0.5 pp |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        lo, hi = r["stop_learn_range"]
+        print(
+            f"| {r['landscape']} (best {r['best_truth']:.4f}) | {r['seeds']} |"
+            f" {r['stop_learn_median']:.0f} ({lo}-{hi}) |"
+            f" {r['stop_total_mean']:.0f} / {r['fixed_total_mean']:.0f} | {r['saving']:.2f}x |"
+            f" {r['stop_truth_mean']:.4f}, {r['stop_truth_min']:.4f} /"
+            f" {r['fixed_truth_mean']:.4f}, {r['fixed_truth_min']:.4f} |"
+            f" {100 * r['stop_certified']:.0f} % / {100 * r['fixed_certified']:.0f} % |"
+            f" {100 * r['false_cert_stop']:.0f} % / {100 * r['false_cert_fixed']:.0f} % |"
+            f" {100 * r['worse']:.0f} % |"
+        )
+    tot_r = np.mean([r["stop_total_mean"] for r in rows])
+    tot_f = np.mean([r["fixed_total_mean"] for r in rows])
+    worst = max(r["rule_ms_per_check"] for r in rows)
+    print(
+        f"\nAll landscapes: {tot_r:.0f} vs {tot_f:.0f} simulations on average"
+        f" ({tot_f / tot_r:.2f}x fewer); the rule costs at most {worst:.2f} ms per check,"
+        f" {max(r['rule_ms_per_run'] for r in rows):.1f} ms per 3000-simulation run."
+        f" Wall: {sum(r['wall_s'] for r in rows):.0f} s.\n"
+    )
+
+
+# --- the committed paper study ---------------------------------------------------------------
+def paper_replay(stop: StopConfig, run_dir: Path, map_dirs: list[Path]) -> None:
+    from benchmarks.paper_reproduction import read_log, reference_map
+    from pih_drake.study.rundir import RunDir
+    from pih_drake.study.selection import outcomes_by_rep
+
+    run, cfg = RunDir.open(run_dir)
+    grid = cfg.grid.build()
+    rows = run.log("learn").read()
+    batches = []
+    for r in rows:
+        if not batches or batches[-1][0] != r["batch"]:
+            batches.append([r["batch"], 0])
+        batches[-1][1] += 1
+    t0 = time.perf_counter()
+    decision, rule, learner = replay(
+        stop,
+        lambda: learners.make_learner(cfg, grid),
+        [r["index"] for r in rows],
+        [r["success"] for r in rows],
+        [n for _, n in batches],
+        cfg.iterations,
+    )
+    wall = time.perf_counter() - t0
+    kt, nt = np.zeros(len(grid), int), np.zeros(len(grid), int)
+    for d in map_dirs:
+        if (d / "config.yaml").is_file():
+            k, n = reference_map(read_log(d, "naive"), grid)
+            kt, nt = kt + k, nt + n
+    print(f"## The committed paper study ({run_dir.relative_to(ROOT)}), replayed\n")
+    print(
+        f"The rule stops after {decision.n} of {cfg.iterations} learning simulations"
+        f" ({decision.reason}); replay of {decision.n} outcomes with {len(rule.checks)} checks"
+        f" in {wall:.1f} s. Points in consideration: {rule.checks[-1].in_consideration}.\n"
+    )
+    print("| check at | top 3 (grid index: estimate +- half-width) |")
+    print("| --- | --- |")
+    for c in rule.checks[-4:]:
+        tops = ", ".join(
+            f"{i}: {m:.3f} +- {h:.3f}" for i, m, h in zip(c.top[:3], c.mean, c.half_width)
+        )
+        print(f"| {c.n} | {tops} |")
+    cands = [int(i) for i in learners.best(learner, cfg.resample.candidates)]
+    last = rule.checks[-1]
+    print("\n| # | index | x [mm] | theta [deg] | phi [deg] | learner | reference map |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for rank, (i, m, h) in enumerate(zip(last.top, last.mean, last.half_width), 1):
+        p = grid.params(i)
+        ref = f"{kt[i]}/{nt[i]}" if nt[i] else "not mapped"
+        print(
+            f"| {rank} | {i} | {p.x_mm:.2f} | {p.theta_deg:.2f} | {p.phi_deg:.2f} |"
+            f" {m:.3f} +- {h:.3f} | {ref} |"
+        )
+    # the race on the rule's candidates, from the committed re-sampling episodes
+    res_rows = run.log("resample").read()
+    outcomes = outcomes_by_rep(cands, res_rows)
+    step = plan(outcomes, cfg.resample.race())
+    used = sum(len(p) for p in step.phases)
+    if step.done:
+        p = grid.params(cands[step.chosen])
+        cert = "certified" if step.certified else "not certified"
+        print(
+            f"\nThe race on these candidates, from the logged re-sampling episodes: {used}"
+            f" episodes, chooses {cands[step.chosen]} (x {p.x_mm:.2f} mm, theta"
+            f" {p.theta_deg:.2f} deg, phi {p.phi_deg:.2f} deg; reference"
+            f" {kt[cands[step.chosen]]}/{nt[cands[step.chosen]]}), {cert}. Simulations in all:"
+            f" {decision.n} + {used} = {decision.n + used} (the committed run: 3000 +"
+            f" {len(res_rows)} = {3000 + len(res_rows)})."
+        )
+    else:
+        missing = sum(n - len(outcomes[c]) for c, n in step.needed.items())
+        print(
+            f"\nThe race on these candidates needs episodes the committed log lacks"
+            f" ({missing} more at candidates {sorted(cands[c] for c in step.needed)}):"
+            " run it on the Drake cell."
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=20, help="seeds per landscape")
+    ap.add_argument("--iterations", type=int, default=3000, help="the fixed budget and cap")
+    ap.add_argument("--batch", type=int, default=4, help="learner batch size (the paper run's)")
+    ap.add_argument("--paper", type=Path, default=ROOT / "docs" / "runs" / "paper")
+    args = ap.parse_args(argv)
+    stop = StopConfig()
+    print("# The learning stopping rule\n")
+    if args.paper.is_dir():
+        maps = [
+            ROOT / "docs" / "runs" / n
+            for n in ("paper-map", "paper-map-extra", "paper-map-extra-2")
+        ]
+        paper_replay(stop, args.paper, maps)
+        print()
+    rows = surrogate_table(args.seeds, stop, args.iterations, args.batch)
+    print_surrogate(rows, stop, args.iterations)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
