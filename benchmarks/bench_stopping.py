@@ -188,6 +188,11 @@ def print_surrogate(rows: list[dict], stop: StopConfig, iterations: int) -> None
     print(f"## Surrogate landscapes: rule vs the fixed {iterations}\n")
     print(f"rule: {stop}\n")
     print(
+        "Sims in all = learning + the race (10 candidates, target 0.99 at 95 %); the"
+        " fixed arm is the same run continued to the budget. A rule that never stops runs"
+        " to the cap (the fixed arm).\n"
+    )
+    print(
         "| landscape | seeds | rule stops at (median, range) | sims in all: rule / fixed |"
         " saving | true success of the chosen set: rule / fixed (mean, min) |"
         " certified: rule / fixed | false certificates: rule / fixed |"
@@ -288,10 +293,15 @@ def paper_replay(stop: StopConfig, run_dir: Path, map_dirs: list[Path]) -> None:
         )
     else:
         missing = sum(n - len(outcomes[c]) for c, n in step.needed.items())
+        s = cfg.resample.race()
+        least = len(cands) * s.batch + s.confirm_size
         print(
             f"\nThe race on these candidates needs episodes the committed log lacks"
-            f" ({missing} more at candidates {sorted(cands[c] for c in step.needed)}):"
-            " run it on the Drake cell."
+            f" ({missing} more at grid points {sorted(cands[c] for c in step.needed)}),"
+            " so it has to run on the Drake cell. Its least cost, one round and the leader"
+            f" certified at the first attempt: {len(cands)} x {s.batch} + {s.confirm_size} ="
+            f" {least}, so {decision.n} + {least} = {decision.n + least} simulations in all"
+            f" (the committed run: 3000 + {len(res_rows)} = {3000 + len(res_rows)})."
         )
 
 
@@ -311,8 +321,16 @@ def main(argv: list[str] | None = None) -> int:
         ]
         paper_replay(stop, args.paper, maps)
         print()
+    t0 = time.perf_counter()
     rows = surrogate_table(args.seeds, stop, args.iterations, args.batch)
     print_surrogate(rows, stop, args.iterations)
+    # the same rule without its slack test: what that test buys on the narrow peak
+    loose = dataclasses.replace(stop, slack=0.5)
+    print("### Without the slack test (slack 0.5: the upper bound alone)\n")
+    print_surrogate(
+        surrogate_table(args.seeds, loose, args.iterations, args.batch), loose, args.iterations
+    )
+    print(f"Benchmark wall time: {time.perf_counter() - t0:.0f} s")
     return 0
 
 
