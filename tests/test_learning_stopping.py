@@ -173,3 +173,35 @@ def test_the_config_is_checked_like_a_study_config_field():
         from_dict(StopConfig, {"kind": "never"}, "learn.stop")
     with pytest.raises(ConfigError, match=r"^learn\.stop\.slack must be in \[0, 0\.5\], got 0\.7$"):
         from_dict(StopConfig, {"slack": 0.7}, "learn.stop")
+
+
+def test_the_decision_after_a_stop_stays_a_stop_until_the_next_check():
+    idx, out = planted(2000, lambda t: A)
+    d, rule, _ = run(RULE, idx, out)
+    later = decide(RULE, rule.checks, d.n + 20, 2000)
+    assert later.stop and later.reason == d.reason and later.check == d.check
+
+
+def test_the_committed_paper_study_stops_after_1000_simulations():
+    """docs/runs/paper replayed: the leader is x -0.29 mm, theta 28.6 deg, phi 0 (20 of 20
+    in the reference map), 56 points left in consideration."""
+    from pathlib import Path
+
+    from pih_drake.study import learners
+    from pih_drake.study.rundir import RunDir
+
+    run_dir, cfg = RunDir.open(Path(__file__).resolve().parents[1] / "docs" / "runs" / "paper")
+    rows = run_dir.log("learn").read()[:1200]
+    grid = cfg.grid.build()
+    d, rule, _ = replay(
+        StopConfig(),
+        lambda: learners.make_learner(cfg, grid),
+        [r["index"] for r in rows],
+        [r["success"] for r in rows],
+        cfg.learner.batch_size,
+        cfg.iterations,
+    )
+    assert d.stop and d.n == 1000
+    lead = grid.params(d.check.top[0])
+    assert (round(lead.x_mm, 2), round(lead.theta_deg, 1), lead.phi_deg) == (-0.29, 28.6, 0.0)
+    assert d.check.in_consideration == 56

@@ -187,6 +187,9 @@ def same_top(a: Check, b: Check, top: int, drift: int) -> bool:
 def decide(config: StopConfig, checks: Sequence[Check], n: int, cap: int) -> StopDecision:
     """The decision after ``n`` simulations, from the checks made up to then.
 
+    Learning stops when the last check (at or before ``n``) meets the rule; a live study
+    stops at the first such check (:class:`StopRule`, :func:`replay`).
+
     Args:
         config: the rule.
         checks: the checks so far, in order (those after ``n`` are ignored).
@@ -203,17 +206,13 @@ def decide(config: StopConfig, checks: Sequence[Check], n: int, cap: int) -> Sto
     budget = f"the budget: {cap - n} more simulations"
     if config.kind == "iterations":
         return StopDecision(n, False, "", (budget,), last)
-    waiting = list(unmet(config, seen, n))
-    if not waiting and last is not None and last.n == n:
-        lead = last
+    if last is not None and not unmet(config, seen, last.n):
         why = (
             f"top {config.top} unchanged over {config.window} checks; leader"
-            f" {lead.top[0]} at {lead.mean[0]:.3f} +- {lead.half_width[0]:.3f}"
+            f" {last.top[0]} at {last.mean[0]:.3f} +- {last.half_width[0]:.3f}"
         )
         return StopDecision(n, True, why, (), last)
-    if not waiting:  # met at the last check, but the rule decides only at checks
-        waiting.append(f"the next check at {_next_check(config, n)} simulations")
-    return StopDecision(n, False, "", (*waiting, f"or {budget}"), last)
+    return StopDecision(n, False, "", (*unmet(config, seen, n), f"or {budget}"), last)
 
 
 def unmet(config: StopConfig, checks: Sequence[Check], n: int) -> list[str]:
@@ -270,6 +269,7 @@ def waiting_for(config: StopConfig, checks: Sequence[Check], n: int, cap: int) -
 
 
 def _next_check(config: StopConfig, n: int) -> int:
+    """The next multiple of ``every`` after ``n`` (a check follows the batch that passes it)."""
     return (n // config.every + 1) * config.every
 
 
