@@ -12,6 +12,8 @@ Commands (``--help`` on each for its options)::
     export     trajectory files of a parameter set or of a run's choice, for the robot
     calibrate  the real cell's scenario from a taught hole pose (pih_drake.robot.calibrate)
     report     (re)build a run's report.md (and report.html), figures and tables
+    status     what a learn run knows now (running or stopped): candidates, the stopping
+               rule's state, the best set so far (reads only)
 
 Exit codes: 0 done, 1 failed while running, 2 bad command line, config or run directory
 (one line naming the field, file or line; nothing written; also: the run directory is being
@@ -112,6 +114,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("learn", help="online learning (the paper's study)")
     _add_run_options(p)
+    p.add_argument(
+        "--stop-now",
+        action="store_true",
+        help="with --resume: end learning at the logged simulations, go on to certification",
+    )
 
     p = sub.add_parser("naive", help="naive sampling of every grid point N times")
     _add_run_options(p, learn=False)
@@ -166,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_calibrate_arguments(
         sub.add_parser("calibrate", help="real cell scenario from a taught hole")
     )
+
+    p = sub.add_parser("status", help="a learn run's candidates and stopping rule now")
+    p.add_argument("run_dir", metavar="RUN_DIR")
 
     p = sub.add_parser("report", help="(re)build a run's report from its files")
     p.add_argument("run_dir", metavar="RUN_DIR")
@@ -336,7 +346,12 @@ def _session(run, argv, executor, work, resume_hint: str) -> int | None:
 def cmd_learn(args, argv) -> int:
     from pih_drake.study import finish, runner
 
+    if args.stop_now and not args.resume:
+        raise UsageError("--stop-now needs --resume RUN_DIR (the run whose learning ends)")
+
     def body(run, cfg, executor, progress):
+        if args.stop_now:
+            runner.record_user_stop(run)
         learner = runner.run_learn(run, cfg, executor, progress=progress)
         finish.finish_learn(run, cfg, executor, learner, progress=progress)
 
@@ -514,6 +529,17 @@ def cmd_report(args, argv) -> int:
     return EXIT_OK
 
 
+def cmd_status(args, argv) -> int:
+    from pih_drake.study.rundir import RunDir
+    from pih_drake.study.status import status_lines
+
+    run, cfg = RunDir.open(args.run_dir)  # no lock: a live run goes on undisturbed
+    if run.kind != "learn":
+        raise ConfigError(f"RUN_DIR: {args.run_dir} is a {run.kind} run; status needs a learn run")
+    print("\n".join(status_lines(run, cfg)))
+    return EXIT_OK
+
+
 def cmd_calibrate(args, argv) -> int:
     from pih_drake.robot.calibrate import run
     from pih_drake.study.config import load_study
@@ -531,6 +557,7 @@ COMMANDS = {
     "export": cmd_export,
     "calibrate": cmd_calibrate,
     "report": cmd_report,
+    "status": cmd_status,
 }
 
 

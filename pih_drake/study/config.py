@@ -32,6 +32,7 @@ from pih_drake.config import (
 from pih_drake.learning import KERNEL_REPRESENTATIONS, PAPER_BANDWIDTH, REPRESENTATIONS
 from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.learning.racing import RaceSettings
+from pih_drake.learning.stopping import StopConfig
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
 from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM
@@ -158,6 +159,26 @@ class LearnerConfig:
             self.resolved_bandwidth_selection == "online_cv"
             and self.representation in KERNEL_REPRESENTATIONS
         )
+
+
+#: ``learn.stop`` fields that are the race's settings, tied to ``resample`` (never set here).
+STOP_TIED = {"target": "target", "candidates": "candidates"}
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    """The learning stage beyond the learner: when it ends.
+
+    Attributes:
+        stop: the stopping rule (``pih_drake.learning.stopping``): ``stable`` (default)
+            ends learning once the candidates the race would start with are settled,
+            ``iterations`` learns the study's full ``iterations`` (the paper's fixed
+            budget, bit for bit the runs before the rule). ``iterations`` caps both. Its
+            ``target`` and ``candidates`` are ``resample.target`` and
+            ``resample.candidates`` (the race the rule prepares), set there.
+    """
+
+    stop: StopConfig = field(default_factory=StopConfig)
 
 
 @dataclass(frozen=True)
@@ -313,6 +334,7 @@ class StudyConfig:
     iterations: Annotated[int, between(1, 10**8)] = 3000
     grid: GridConfig = field(default_factory=GridConfig)
     learner: LearnerConfig = field(default_factory=LearnerConfig)
+    learn: LearnConfig = field(default_factory=LearnConfig)
     simulator: BackendConfig = field(default_factory=BackendConfig)
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     naive: NaiveConfig = field(default_factory=NaiveConfig)
@@ -460,7 +482,12 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
-    return config_from_data(apply_overrides(data, overrides or {}), where=p.name)
+    data = apply_overrides(data, overrides or {})
+    try:
+        _untied_stop(data)
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
+    return config_from_data(data, where=p.name)
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
@@ -478,11 +505,27 @@ def resolve(cfg: StudyConfig) -> StudyConfig:
 def config_from_data(data: dict, where: str = "config") -> StudyConfig:
     """Type and validate an already-parsed config (the resolved config of a run dir)."""
     try:
-        cfg = from_dict(StudyConfig, data)
+        cfg = tie_stop(from_dict(StudyConfig, data))
         validate(cfg)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
     return cfg
+
+
+def tie_stop(cfg: StudyConfig) -> StudyConfig:
+    """``cfg`` with ``learn.stop``'s race settings taken from ``resample`` (``STOP_TIED``)."""
+    tied = {k: getattr(cfg.resample, v) for k, v in STOP_TIED.items()}
+    return replace(cfg, learn=replace(cfg.learn, stop=replace(cfg.learn.stop, **tied)))
+
+
+def _untied_stop(data: dict) -> None:
+    """Refuse a study file that sets a tied ``learn.stop`` field (it would be ignored)."""
+    stop = (data.get("learn") or {}).get("stop") if isinstance(data.get("learn"), dict) else None
+    for key, src in STOP_TIED.items():
+        if isinstance(stop, dict) and key in stop:
+            raise ConfigError(
+                f"learn.stop.{key} is resample.{src} (the race the rule prepares): set it there"
+            )
 
 
 def dump(cfg: StudyConfig) -> dict:
@@ -496,6 +539,7 @@ __all__ = [
     "ConfigError",
     "ExecutionConfig",
     "GridConfig",
+    "LearnConfig",
     "LearnerConfig",
     "NaiveConfig",
     "OutputConfig",
@@ -503,6 +547,7 @@ __all__ = [
     "ReportConfig",
     "ResampleConfig",
     "BackendConfig",
+    "StopConfig",
     "StudyConfig",
     "SurrogateConfig",
     "apply_overrides",

@@ -158,6 +158,17 @@ def certificate_line(cfg: StudyConfig, chosen: dict) -> str:
     )
 
 
+def stop_line(stage: dict, n: int, iterations: int) -> str:
+    """Where and why learning stopped (run.json's learn stage), one sentence."""
+    if stage.get("stop_reason"):
+        at = stage.get("stopped_at", n)
+        queued = f" (decided at {at}; the batch queued by then was told too)" if at != n else ""
+        return f"Learning stopped after {n} simulations: {stage['stop_reason']}{queued}."
+    if n >= iterations:  # a run from before the stopping rule: its fixed budget
+        return f"Learning stopped after {n} simulations: the budget of {iterations} simulations."
+    return f"Learning has not stopped yet ({n} simulations so far)."
+
+
 def build_report(
     run: RunDir, cfg: StudyConfig, naive=None, summary: RunSummary | None = None
 ) -> Path:
@@ -312,6 +323,8 @@ def build_report(
         f"{roll[-1]:.1f} %."
         if len(roll)
         else "No simulations yet.",
+        "",
+        stop_line(run.stage("learn"), len(rows), cfg.iterations),
         "",
     ]
     if has_slices:

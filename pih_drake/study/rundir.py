@@ -229,10 +229,11 @@ class SampleLog:
 
 
 #: Config fields a run may change during its life: how it executes, how far it goes
-#: (``--iterations`` extends a finished run), how its candidates are re-sampled (the
-#: ``resample`` command's options) and where it was written. Everything else is the run's
-#: identity, remembered in run.json as ``config_sha256``.
-MUTABLE_FIELDS = ("execution", "iterations", "resample", "output")
+#: (``--iterations`` extends a finished run; ``learn.stop``, the rule that may end learning
+#: earlier, never changes what is simulated, only where learning ends), how its candidates
+#: are re-sampled (the ``resample`` command's options) and where it was written. Everything
+#: else is the run's identity, remembered in run.json as ``config_sha256``.
+MUTABLE_FIELDS = ("execution", "iterations", "learn", "resample", "output")
 
 
 def config_identity(cfg: StudyConfig) -> dict:
@@ -351,6 +352,8 @@ class RunDir:
         if isinstance(data, dict) and isinstance(data.get("resample"), dict):
             # and re-sampled the paper's fixed way
             data["resample"].setdefault("mode", "fixed")
+        # and learned their whole ``iterations`` (no stopping rule)
+        data.setdefault("learn", {"stop": {"kind": "iterations"}})
         cfg = config_from_data(data, where=str(p / cls.CONFIG))
         run = cls(p)
         run.check_config(cfg)

@@ -10,6 +10,14 @@ logged points: a check that the code and config did not change), then the loop g
 Since every episode's seed is a function of (study seed, sample number), the resumed run
 is the uninterrupted one, bit for bit.
 
+**Where learning ends** (``learn.stop``, ``pih_drake.learning.stopping``): after every
+``tell`` the stopping rule sees the learner; once it stops (or the ``iterations`` cap, or a
+user's ``--stop-now`` recorded in run.json as ``stages.learn.user_stop`` is reached) no new
+batch is asked. A batch already queued ahead (``lookahead: 1``) was asked before the stop,
+and may be running: it is simulated, logged and told all the same, so the stop is at a
+batch boundary fixed by the log alone, live or replayed. The rule's checks are kept in the
+checkpoint (``rule``) and recomputed from the log when it has none.
+
 **naive**, **resample** and **bandwidth** run independent episodes keyed by (grid point,
 repetition) or sample number; their rows are self-contained, so resuming just skips the
 keys already in the log.
@@ -23,7 +31,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pih_drake.config import to_dict
 from pih_drake.learning.history import ROLLING_WINDOW
+from pih_drake.learning.stopping import StopDecision, StopRule
 from pih_drake.params import ParameterGrid
 from pih_drake.study import learners
 from pih_drake.study.config import StudyConfig, naive_points
@@ -167,17 +177,46 @@ class LearnLoop:
         if repair and sum(len(b) for b in self.logged) < len(rows):
             self.log.rewrite([r for b in self.logged for r in b])  # cut the torn batch off
         self.on_result: Callable[[dict], None] | None = None
+        #: The user's stop (``learn --stop-now``): learning ends at this many simulations.
+        self.user_stop = run.stage("learn").get("user_stop")
+        self.cap = min(cfg.iterations, self.user_stop or cfg.iterations)
         ckpt = run.read_checkpoint("learn")
         self.pending: _Batch | None = None
-        if ckpt is not None and ckpt["batches"] <= len(self.logged):
+        rule_state = None if ckpt is None else ckpt.get("rule")
+        if ckpt is not None and rule_state is None and cfg.learn.stop.kind == "iterations":
+            rule_state = {"n": ckpt["samples"], "checks": [], "config": _rule_key(cfg)}
+        if rule_state is not None and rule_state.get("config") != _rule_key(cfg):
+            rule_state = None  # a checkpoint of another rule: its checks do not apply
+        if ckpt is not None and ckpt["batches"] <= len(self.logged) and rule_state is not None:
             self.learner = ckpt["learner"]
             self.told, self.done = ckpt["batches"], ckpt["samples"]
+            self.rule = StopRule.from_state(cfg.learn.stop, self.cap, rule_state)
+            self.stopped = self._stop_of(self.rule.decision())
             if ckpt.get("pending") is not None:
                 idx, cand = ckpt["pending"]
-                self.pending = self._prepare(_Batch(self.told, self.done, np.asarray(idx), cand))
-        else:  # no checkpoint (or one ahead of a truncated log): replay from the start
+                batch = _Batch(self.told, self.done, np.asarray(idx), cand)
+                if batch.start < self.cap:  # a user's stop drops a batch never simulated
+                    self.pending = self._prepare(batch)
+        else:  # no checkpoint (or one ahead of a truncated log, or of another rule): replay
             self.learner = learners.make_learner(cfg, self.grid)
             self.told, self.done = 0, 0
+            self.rule = StopRule(cfg.learn.stop, self.cap)
+            self.stopped = None
+
+    def _stop_of(self, decision: StopDecision) -> StopDecision | None:
+        """``decision`` if it stops learning (a user's stop named as such), else ``None``."""
+        if not decision.stop:
+            return None
+        by_user = self.user_stop is not None and self.user_stop < self.cfg.iterations
+        if by_user and decision.n >= self.user_stop:
+            reason = f"stopped by the user at {self.user_stop} simulations (learn --stop-now)"
+            return StopDecision(decision.n, True, reason, (), decision.check)
+        return decision
+
+    @property
+    def finished(self) -> bool:
+        """Learning is over: the rule stopped and the batch queued before it was told."""
+        return self.stopped is not None and self.pending is None
 
     def _notify(self, result: dict) -> None:
         if self.on_result is not None:
@@ -213,8 +252,10 @@ class LearnLoop:
         return batch
 
     def _launch(self, no: int, start: int) -> _Batch | None:
-        n = min(self.cfg.learner.batch_size, self.cfg.iterations - start)
-        if n <= 0 or (self.executor is None and no >= len(self.logged)):
+        n = min(self.cfg.learner.batch_size, self.cap - start)
+        if self.stopped is not None or n <= 0:
+            return None
+        if self.executor is None and no >= len(self.logged):
             return None
         cand = learners.candidate_count(self.learner)
         idx = np.asarray(self.learner.ask(n), dtype=int).reshape(-1)
@@ -229,11 +270,12 @@ class LearnLoop:
                 "samples": self.done,
                 "learner": self.learner,
                 "pending": pending,
+                "rule": {**self.rule.state(), "config": _rule_key(self.cfg)},
             },
         )
 
     def run_loop(self, progress: Progress | None = None, stop_after_batches: int | None = None):
-        """Go on until ``cfg.iterations`` (or the log's end when replaying only)."""
+        """Go on until the rule stops (or the log's end when replaying only)."""
         ahead = self.cfg.learner.lookahead
         cur = self.pending or self._launch(self.told, self.done)
         nxt = self._launch(cur.no + 1, cur.start + len(cur.idx)) if cur and ahead else None
@@ -265,8 +307,11 @@ class LearnLoop:
             self.learner.tell(cur.idx, np.array([r["success"] for r in cur.rows], dtype=bool))
             self.told += 1
             self.done += len(cur.idx)
+            if self.stopped is None:
+                self.stopped = self._stop_of(self.rule.observe(self.learner, self.done))
             cur, nxt = nxt, None
-            finished = cur is None and self.done >= self.cfg.iterations
+            self.pending = cur
+            finished = self.finished
             if self.executor is not None and (
                 self.told % self.cfg.learner.checkpoint_every == 0 or finished
             ):
@@ -277,9 +322,20 @@ class LearnLoop:
                 cur = self._launch(self.told, self.done)
             elif cur is not None:
                 nxt = self._launch(cur.no + 1, cur.start + len(cur.idx))
+        if self.finished and self.told < len(self.logged):
+            raise RunDirError(
+                f"learn.jsonl: {len(self.logged) - self.told} logged batches follow where the"
+                f" stopping rule ended learning ({self.done} simulations; learn.stop changed?)"
+            )
         if progress is not None:
             progress.set_candidates(learners.candidate_count(self.learner))
         return self.learner
+
+
+def _rule_key(cfg: StudyConfig) -> dict:
+    """What a checkpoint's rule state is valid for: the rule (its checks do not depend on
+    the cap, so ``--iterations`` may change)."""
+    return to_dict(cfg.learn.stop)
 
 
 def logged_batches(run: RunDir) -> list[list[dict]]:
@@ -293,9 +349,40 @@ def load_learn_state(run: RunDir, cfg: StudyConfig, grid: ParameterGrid | None =
     Raises:
         RunDirError: the log and the learner disagree (code or config changed).
     """
+    learner, batches, _ = load_learn_loop(run, cfg)
+    return learner, batches
+
+
+def load_learn_loop(run: RunDir, cfg: StudyConfig):
+    """:func:`load_learn_state` and the replayed loop (its ``rule``, ``stopped``, ``cap``)."""
     loop = LearnLoop(run, cfg, executor=None)
     learner = loop.run_loop()
-    return learner, loop.logged[: loop.told]
+    return learner, loop.logged[: loop.told], loop
+
+
+def record_user_stop(run: RunDir) -> int:
+    """Record the user's stop (``learn --stop-now``) at the log's complete simulations.
+
+    Kept in run.json (``stages.learn.user_stop``): the resumed run, and every later one, ends
+    learning there, so the run stays a function of its log and that record. A stop already
+    recorded, or a learning stage already ended, stays as it is.
+
+    Returns:
+        The simulations learning ends at.
+
+    Raises:
+        RunDirError: the log holds no complete batch (nothing to certify from).
+    """
+    stage = run.stage("learn")
+    if stage.get("user_stop") is not None:
+        return int(stage["user_stop"])
+    if stage.get("stopped_at") is not None:
+        return int(stage["samples"])
+    n = sum(len(b) for b in _complete_batches(run.log("learn").read()))
+    if n == 0:
+        raise RunDirError(f"{run.path}: --stop-now: no learning simulation logged yet")
+    run.set_stage("learn", user_stop=n)
+    return n
 
 
 def run_learn(
@@ -323,8 +410,10 @@ def run_learn(
         learner = loop.run_loop(bar, stop_after_batches)
     finally:
         bar.close()
-    status = "done" if loop.done >= cfg.iterations else "partial"
-    run.set_stage("learn", status=status, samples=loop.done, batches=loop.told)
+    info = {"status": "done" if loop.finished else "partial"}
+    if loop.finished:  # where and why learning ended (the report's line)
+        info.update(stopped_at=loop.stopped.n, stop_reason=loop.stopped.reason)
+    run.set_stage("learn", **info, samples=loop.done, batches=loop.told)
     return learner
 
 

@@ -1,0 +1,84 @@
+"""``study status RUN``: what a learn run knows now, running or stopped, live or archived.
+
+Reads the run's files only (never takes the run lock, never writes): the learner is
+replayed from the checkpoint and the log's complete batches (``runner.load_learn_loop``),
+which is what the run itself holds after those batches, with the stopping rule's checks.
+A live run may append a batch while this reads: the text is then that of the batches
+complete when the log was read.
+"""
+
+from __future__ import annotations
+
+from pih_drake.study import selection
+from pih_drake.study.config import StudyConfig
+from pih_drake.study.rundir import RunDir
+from pih_drake.study.runner import load_learn_loop
+
+
+def _pct(p: float) -> str:
+    return f"{100 * p:.1f}"
+
+
+def status_lines(run: RunDir, cfg: StudyConfig) -> list[str]:
+    """The status text of a learn run, one line each (:mod:`pih_drake.study.status`)."""
+    learner, batches, loop = load_learn_loop(run, cfg)
+    stage = run.stage("learn")
+    stop = cfg.learn.stop
+    n = loop.done
+    lines = [
+        f"run: {run.path} ({cfg.name}, learn {stage.get('status', 'not started')},"
+        f" {n} learning simulations of at most {loop.cap})",
+        f"stopping rule: learn.stop.kind {stop.kind}"
+        + (
+            f" (floor {stop.floor}, a check every {stop.every}, top {stop.top} over"
+            f" {stop.window} checks, leader half-width <= {stop.max_half_width:g},"
+            f" target {stop.target:g})"
+            if stop.kind != "iterations"
+            else ""
+        ),
+    ]
+    if loop.stopped is not None:
+        lines.append(f"learning stopped after {n}: {loop.stopped.reason}")
+    else:
+        lines.append("learning goes on; the rule waits for:")
+        lines += [f"  - {w}" for w in loop.rule.decision().waiting]
+    cands = selection.candidates_table(learner, cfg.grid.build(), cfg.resample.candidates)
+    rows = run.log("resample").read()
+    table = selection.resample_table(cfg, cands, rows)
+    names = [a.name for a in cfg.grid.build().axes]
+    lines += ["", "candidates (the race starts with these; learner estimate +- half-width):"]
+    head = "  #  index  " + "  ".join(f"{k:>9}" for k in names) + "  learner [%]    re-sampled"
+    lines.append(head)
+    for t in table:
+        res = f"{t['successes']}/{t['n']}" if t["n"] else "-"
+        if t.get("status"):
+            res += f" {t['status']}"
+        lines.append(
+            f"  {t['rank']:<2} {t['index']:>6}  "
+            + "  ".join(f"{t[k]:9.3f}" for k in names)
+            + f"  {_pct(t['estimate']):>5} +- {_pct(t['half_width']):<5}  {res}"
+        )
+    chosen = selection.choose(table)
+    lines.append("")
+    lines.append(best_line(cfg, chosen, bool(rows)))
+    return lines
+
+
+def best_line(cfg: StudyConfig, chosen: dict | None, resampled: bool) -> str:
+    """One line: the best parameter set so far, and how sure it is."""
+    if chosen is None:
+        return "best so far: none (no separated candidate yet)"
+    at = ", ".join(f"{k} = {chosen[k]:.3f}" for k in ("x_mm", "theta_deg", "phi_deg", "y_mm"))
+    if chosen.get("certified"):
+        how = (
+            f"certified: success >= {_pct(cfg.resample.target)} % with"
+            f" {_pct(cfg.resample.confidence)} % confidence"
+        )
+    elif resampled and chosen["n"]:
+        how = f"re-sampled {chosen['successes']}/{chosen['n']}, not certified (yet)"
+    else:
+        how = (
+            f"learner estimate {_pct(chosen['estimate'])} +- {_pct(chosen['half_width'])} %,"
+            " not re-sampled yet"
+        )
+    return f"best so far: {at} (grid index {chosen['index']}; {how})"

@@ -1,0 +1,224 @@
+"""The stopping rule in the study: where learning ends, resumes, ``status``, ``--stop-now``."""
+
+import hashlib
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pih_drake.learning.stopping import replay
+from pih_drake.study import learners
+from pih_drake.study.__main__ import main
+from pih_drake.study.rundir import RunDir
+from tests.study_runs import FAST, SMALL_STUDY, learn_run, write_study
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: sha256 of the small study's learn log (300 iterations, seed 3) written by the code before
+#: the stopping rule existed (commit 4f00feb): ``learn.stop: {kind: iterations}`` must keep it.
+FIXED_BUDGET_LOG_SHA256 = "17a2443f0cf652ca4556b3497f4a6e329e1cba0f85052013318abf51d693e3ed"
+
+#: A rule that can stop the small study (its 165-point grid settles within ~100 outcomes).
+EARLY = {"floor": 100, "every": 50}
+
+
+def _rows(run: Path) -> list[dict]:
+    return RunDir(run).log("learn").read()
+
+
+def _log_digest(run: Path) -> str:
+    keep = [
+        (r["sample"], r["batch"], r["index"], r["seed"], r["success"], r["reason"], r["candidates"])
+        for r in _rows(run)
+    ]
+    return hashlib.sha256(json.dumps(keep).encode()).hexdigest()
+
+
+def _learn_stage(run: Path) -> dict:
+    return json.loads((run / "run.json").read_text())["stages"]["learn"]
+
+
+def test_fixed_budget_reproduces_the_learn_log_of_before_the_rule(tmp_path):
+    run = learn_run(tmp_path, iterations=300, learn={"stop": {"kind": "iterations"}})
+    assert len(_rows(run)) == 300
+    assert _log_digest(run) == FIXED_BUDGET_LOG_SHA256
+    stage = _learn_stage(run)
+    assert stage["stop_reason"] == "the budget of 300 simulations"
+
+
+def test_stable_rule_ends_learning_where_the_pure_rule_on_its_log_stops(tmp_path):
+    run = learn_run(tmp_path, iterations=1000, learn={"stop": EARLY})
+    stage, rows = _learn_stage(run), _rows(run)
+    opened, cfg = RunDir.open(run)
+    assert stage["status"] == "done" and stage["stopped_at"] < 1000
+    assert stage["stop_reason"].startswith("top 3 unchanged over 2 checks")
+    # the queued batch (lookahead 1) is simulated, logged and told after the stop
+    batch = cfg.learner.batch_size
+    assert len(rows) == stage["samples"] == stage["stopped_at"] + batch
+    decision, _, _ = replay(
+        cfg.learn.stop,
+        lambda: learners.make_learner(cfg, cfg.grid.build()),
+        [r["index"] for r in rows],
+        [r["success"] for r in rows],
+        batch,
+        cfg.iterations,
+    )
+    assert decision.stop and decision.n == stage["stopped_at"]
+    assert "Learning stopped after" in (run / "report.md").read_text()
+    assert RunDir(run).log("resample").read()  # certification followed in the same command
+
+
+def test_study_config_ties_the_rule_to_the_race(tmp_path):
+    from pih_drake.config import ConfigError
+    from pih_drake.study.config import load_study
+
+    cfg = load_study("quick")
+    assert (cfg.learn.stop.target, cfg.learn.stop.candidates) == (0.95, 5)
+    assert cfg.learn.stop.kind == "stable"
+    with pytest.raises(ConfigError, match="learn.stop.target is resample.target"):
+        load_study("quick", {"learn.stop.target": 0.9})
+    with pytest.raises(ConfigError, match=r"learn.stop.floor must be in \[0, 100000000\]"):
+        load_study("quick", {"learn.stop.floor": -1})
+
+
+def _partial_run(tmp_path: Path, batches: int, **change) -> Path:
+    """A learn run of the small study killed after ``batches`` batches (never finished)."""
+    from pih_drake.study.config import load_study, resolve
+
+    path = tmp_path / "run"
+    cfg = resolve(load_study(write_study(tmp_path, **change), {"execution.executor": "inline"}))
+    RunDir.create(path, cfg, "learn", ["test"]).unlock()
+    run, cfg = RunDir.open(path)
+    _resume(run, cfg, batches)
+    return path
+
+
+def _resume(run: RunDir, cfg, batches: int) -> None:
+    """Go on with ``run`` for ``batches`` new batches (a kill after them)."""
+    from pih_drake.study.executors import InlineExecutor
+    from pih_drake.study.runner import run_learn
+    from pih_drake.study.simulators import SimSpec
+
+    run_learn(run, cfg, InlineExecutor(SimSpec("surrogate")), False, batches)
+
+
+#: The small study with batches of 6 and a checkpoint every 4 batches, stopping early.
+STOPPING = {
+    "iterations": 1000,
+    "learn": {"stop": EARLY},
+    "learner": {**SMALL_STUDY["learner"], "batch_size": 6, "checkpoint_every": 4},
+}
+
+
+@pytest.mark.parametrize("cuts", [(3, 100), (24, 1, 100), (25, 100), (23, 1, 1, 100)], ids=str)
+def test_a_stopped_run_interrupted_anywhere_resumes_to_the_same_stop(tmp_path, cuts):
+    ref = tmp_path / "ref"
+    assert (
+        main(
+            ["learn", "--config", str(write_study(tmp_path, **STOPPING)), "--out", str(ref), *FAST]
+        )
+        == 0
+    )
+    ref_stage = _learn_stage(ref)
+    # stopped after batch 24 (150 simulations), then the queued batch 25: the cuts fall
+    # before the stop, at it (the queued batch not yet logged) and after it
+    assert (ref_stage["stopped_at"], ref_stage["samples"]) == (150, 156)
+    run = _partial_run(tmp_path, cuts[0], **STOPPING)
+    opened, cfg = RunDir.open(run)
+    for stop in cuts[1:]:  # a kill after these many new batches, then a resume
+        _resume(opened, cfg, stop)
+    assert _log_digest(run) == _log_digest(ref)
+    stage = _learn_stage(run)
+    assert (stage["stopped_at"], stage["samples"]) == (
+        ref_stage["stopped_at"],
+        ref_stage["samples"],
+    )
+
+
+def test_an_old_run_without_learn_stop_resumes_with_its_fixed_budget(tmp_path):
+    run = learn_run(tmp_path, iterations=60, learn={"stop": {"kind": "iterations"}})
+    data = yaml.safe_load((run / "config.yaml").read_text())
+    del data["learn"]  # a run resolved before the rule existed
+    (run / "config.yaml").write_text(yaml.safe_dump(data))
+    _, cfg = RunDir.open(run)
+    assert cfg.learn.stop.kind == "iterations"
+    before = (run / "learn.jsonl").read_bytes()
+    assert main(["learn", "--resume", str(run), "--iterations", "80", *FAST]) == 0
+    assert (run / "learn.jsonl").read_bytes().startswith(before) and len(_rows(run)) == 80
+
+
+def test_stop_now_ends_learning_at_the_logged_simulations_and_certifies(tmp_path, capsys):
+    run = _partial_run(tmp_path, 30, iterations=1000, learn={"stop": {"kind": "iterations"}})
+    n = len(_rows(run))
+    assert n == 60 and not RunDir(run).log("resample").read()
+    assert main(["learn", "--resume", str(run), "--stop-now", *FAST]) == 0
+    stage = _learn_stage(run)
+    assert stage["user_stop"] == stage["samples"] == n and len(_rows(run)) == n
+    assert stage["stop_reason"] == f"stopped by the user at {n} simulations (learn --stop-now)"
+    assert RunDir(run).log("resample").read()  # certification followed
+    assert (
+        f"Learning stopped after {n} simulations: stopped by the user"
+        in (run / "report.md").read_text()
+    )
+    before = (run / "learn.jsonl").read_bytes()
+    assert main(["learn", "--resume", str(run), *FAST]) == 0  # the record holds: no more learning
+    assert (run / "learn.jsonl").read_bytes() == before
+    capsys.readouterr()
+    assert main(["status", str(run)]) == 0
+    assert f"learning stopped after {n}: stopped by the user" in capsys.readouterr().out
+
+
+def test_stop_now_without_resume_is_refused_in_one_line(tmp_path, capsys):
+    assert main(["learn", "--config", str(write_study(tmp_path)), "--stop-now", *FAST]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "error: --stop-now needs --resume RUN_DIR (the run whose learning ends)"
+    assert not (tmp_path / "runs").exists()
+
+
+def test_status_of_the_archived_paper_run_shows_its_certified_set(capsys):
+    assert main(["status", str(ROOT / "docs" / "runs" / "paper")]) == 0
+    out = capsys.readouterr().out
+    assert "learning stopped after 3000: the budget of 3000 simulations" in out
+    first = next(line for line in out.splitlines() if line.startswith("  1 "))
+    assert " 1830 " in first and first.endswith("388/388 certified (368 fresh)")
+    assert "best so far: x_mm = -0.588, theta_deg = 28.636, phi_deg = 0.000" in out
+    assert "certified: success >= 99.0 % with 95.0 % confidence" in out
+
+
+def _lines(path: Path) -> int:
+    return path.read_bytes().count(b"\n") if path.exists() else 0
+
+
+def test_status_of_a_live_run_reads_it_without_stopping_it(tmp_path, capsys):
+    study = write_study(
+        tmp_path,
+        iterations=100000,
+        learn={"stop": {"kind": "iterations"}},
+        simulator={"backend": "surrogate", "surrogate": {"cost_s": 0.005}},
+        execution={"executor": "local", "workers": 1},
+    )
+    run = tmp_path / "run"
+    cmd = [sys.executable, "-m", "pih_drake.study", "learn", "--config", str(study)]
+    proc = subprocess.Popen([*cmd, "--out", str(run), "--no-progress"], cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 120
+        while _lines(run / "learn.jsonl") < 40:  # wait on the state: 40 logged simulations
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        assert main(["status", str(run)]) == 0  # the writer holds the lock: status needs none
+        out = capsys.readouterr().out
+        assert proc.poll() is None  # and the run goes on
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(60)
+    first = out.splitlines()[0]
+    n = int(first.split("learn running, ")[1].split()[0])
+    assert n >= 40 and "of at most 100000" in first
+    assert "learning goes on; the rule waits for:" in out
+    assert f"  - the budget: {100000 - n} more simulations" in out
+    assert "not re-sampled yet" in out.splitlines()[-1]
