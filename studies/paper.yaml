@@ -6,6 +6,9 @@
 # docs/compare_learners.md); add --bandwidth-selection fixed to run the paper's method exactly.
 # Re-sampling is sequential by default (drop the decisively bad, certify the best at 99 %:
 # pih_drake.learning.racing); `resample: {mode: fixed}` re-samples 10 x 500 as the paper did.
+# Learning ends when the candidates the race starts with are settled (learn.stop, the default
+# rule `stable`: docs/study.md, "When learning stops"), at most after the 3000 iterations;
+# `learn: {stop: {kind: iterations}}` learns all 3000 as the paper did.
 # Run it with:  python -m pih_drake.study learn            (this file is the default)
 name: paper
 simulator:

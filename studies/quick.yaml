@@ -15,7 +15,11 @@
 #   bandwidth with x = -0.29 mm, theta = 28.6 deg certified at 82/82 (one seed each, the
 #   simulator's first speed settings); today: x = -0.59 mm, theta = 28.6 deg, 82/82;
 # - re-sampling: sequential, certifying 95 % (the leader needs 72 fresh successes in a row),
-#   at most 100 episodes per candidate.
+#   at most 100 episodes per candidate;
+# - learn.stop: the default rule (docs/study.md, "When learning stops") with a floor of 200
+#   and a check every 50, scaled to this 805-point grid and 400-iteration cap (the default
+#   floor of 600 would never be reached): learning ends once the top 3 candidates agree over
+#   two checks and the leader is within reach of 95 %.
 name: quick
 iterations: 400
 grid:
@@ -26,6 +30,8 @@ grid:
 learner:
   bandwidth: [0.20, 0.93]
   cv_first: 200
+learn:
+  stop: {floor: 200, every: 50}
 execution: {workers: 2}
 simulator: {episode_timeout_s: 60}
 resample: {candidates: 5, target: 0.95, max_per_candidate: 100, batch: 10}

@@ -483,11 +483,12 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a study config must be a mapping, got {type(data).__name__}")
     data = apply_overrides(data, overrides or {})
+    cfg = config_from_data(data, where=p.name)
     try:
-        _untied_stop(data)
+        _untied_stop(data, cfg)
     except ConfigError as e:
         raise ConfigError(f"{p.name}: {e}") from None
-    return config_from_data(data, where=p.name)
+    return cfg
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
@@ -518,11 +519,12 @@ def tie_stop(cfg: StudyConfig) -> StudyConfig:
     return replace(cfg, learn=replace(cfg.learn, stop=replace(cfg.learn.stop, **tied)))
 
 
-def _untied_stop(data: dict) -> None:
-    """Refuse a study file that sets a tied ``learn.stop`` field (it would be ignored)."""
+def _untied_stop(data: dict, cfg: StudyConfig) -> None:
+    """Refuse a study file whose tied ``learn.stop`` field differs from ``resample``'s (a
+    resolved config, which holds both, loads)."""
     stop = (data.get("learn") or {}).get("stop") if isinstance(data.get("learn"), dict) else None
     for key, src in STOP_TIED.items():
-        if isinstance(stop, dict) and key in stop:
+        if isinstance(stop, dict) and key in stop and stop[key] != getattr(cfg.resample, src):
             raise ConfigError(
                 f"learn.stop.{key} is resample.{src} (the race the rule prepares): set it there"
             )
