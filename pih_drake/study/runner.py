@@ -31,7 +31,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pih_drake.config import to_dict
 from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.learning.stopping import StopDecision, StopRule
 from pih_drake.params import ParameterGrid
@@ -333,9 +332,15 @@ class LearnLoop:
 
 
 def _rule_key(cfg: StudyConfig) -> dict:
-    """What a checkpoint's rule state is valid for: the rule (its checks do not depend on
-    the cap, so ``--iterations`` may change)."""
-    return to_dict(cfg.learn.stop)
+    """What a checkpoint's rule checks are valid for: whether and when checks are made.
+
+    A check is the learner's best separated candidates after a multiple of ``every``
+    simulations; the decision is recomputed from the checks with the rule now in force, so
+    its thresholds, the cap (``--iterations``) and the race's settings (the ``resample``
+    command's ``--candidates``, ``--target``) may change without replaying the log.
+    """
+    stop = cfg.learn.stop
+    return {"kind": stop.kind, "every": stop.every}
 
 
 def logged_batches(run: RunDir) -> list[list[dict]]:
