@@ -224,7 +224,7 @@ def print_surrogate(rows: list[dict], stop: StopConfig, iterations: int) -> None
 
 # --- the committed paper study ---------------------------------------------------------------
 def paper_replay(stop: StopConfig, run_dir: Path, map_dirs: list[Path]) -> None:
-    from benchmarks.paper_reproduction import read_log, reference_map
+    from benchmarks.paper_reproduction import map_counts
     from pih_drake.study.rundir import RunDir
     from pih_drake.study.selection import outcomes_by_rep
 
@@ -249,7 +249,7 @@ def paper_replay(stop: StopConfig, run_dir: Path, map_dirs: list[Path]) -> None:
     kt, nt = np.zeros(len(grid), int), np.zeros(len(grid), int)
     for d in map_dirs:
         if (d / "config.yaml").is_file():
-            k, n = reference_map(read_log(d, "naive"), grid)
+            k, n = map_counts(d, grid)  # a map keeping only naive.csv counts too
             kt, nt = kt + k, nt + n
     print(f"## The committed paper study ({run_dir.relative_to(ROOT)}), replayed\n")
     print(
