@@ -19,7 +19,9 @@
 # - learn.stop: the default rule (docs/study.md, "When learning stops") with a floor of 200
 #   and a check every 50, scaled to this 805-point grid and 400-iteration cap (the default
 #   floor of 600 would never be reached): learning ends once the top 3 candidates agree over
-#   two checks and the leader is within reach of 95 %.
+#   two checks and the leader is within reach of 95 % and settled. Measured (Drake, seed 0):
+#   it does not end before the 400 here, the leader's half-width staying at 0.05 > 0.03 after
+#   the bandwidth re-selection at 200, so the run is the fixed budget's, outcome for outcome.
 name: quick
 iterations: 400
 grid:
