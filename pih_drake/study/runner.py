@@ -415,9 +415,11 @@ def run_learn(
         learner = loop.run_loop(bar, stop_after_batches)
     finally:
         bar.close()
-    info = {"status": "done" if loop.finished else "partial"}
+    info = {"status": "done" if loop.finished else "partial", "stopped_at": None}
     if loop.finished:  # where and why learning ended (the report's line)
         info.update(stopped_at=loop.stopped.n, stop_reason=loop.stopped.reason)
+    else:  # an extended run goes on: its earlier end is no longer where it ends
+        info.update(stop_reason=None)
     run.set_stage("learn", **info, samples=loop.done, batches=loop.told)
     return learner
 
