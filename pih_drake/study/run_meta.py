@@ -58,6 +58,10 @@ class StageInfo:
     why: str | None = None
     files: tuple[str, ...] = ()
     what: tuple[str, ...] = ()
+    # learn: where and why learning stopped (``learn.stop``), and a user's ``--stop-now``
+    stopped_at: _COUNT | None = None
+    stop_reason: str | None = None
+    user_stop: _COUNT | None = None
 
 
 @dataclass(frozen=True)
