@@ -248,7 +248,13 @@ def atomic_write_files(files: Mapping[Path, Content]) -> None:
     tmps = {Path(p): _temporary(Path(p)) for p in files}
     try:
         for path, content in files.items():
-            _write_temporary(tmps[Path(path)], content)
+            try:
+                _write_temporary(tmps[Path(path)], content)
+            except OSError as e:
+                if e.errno is None:
+                    raise
+                # name the file asked for, not its temporary (whose name varies per process)
+                raise OSError(e.errno, e.strerror or os.strerror(e.errno), str(path)) from e
         for path, tmp in tmps.items():
             os.replace(tmp, path)
     finally:
