@@ -1,10 +1,21 @@
 """Grasp perturbation of one episode: where the pipe really sits in the gripper.
 
-The paper's perturbation (section 5.2): the pipe is displaced in the gripper along its own two
-axes perpendicular to its length (x_P and y_P of the end-face frame P), each offset drawn
-independently from N(0, 0.35 mm) and redrawn while its magnitude exceeds 0.49 mm. The draw
-comes from a generator seeded by the episode's seed alone, so (parameters, seed) fixes the
-episode.
+The paper (section 5.2): each offset is drawn from N(0, 0.35 mm), "if this value exceeds
+plus/minus one standard deviation a new draw is made ... This results in a maximum translation
+of +-0.49 mm". The pipe is displaced in the gripper along its own two axes perpendicular to its
+length (x_P and y_P of the end-face frame P), each offset drawn independently and redrawn while
+its magnitude exceeds a bound. Two readings of that bound are named (``RULES``):
+
+- ``per_axis_sigma`` (the paper's reading, read literally): each axis is redrawn while
+  |offset| > ``bound_sigma`` x sigma; with ``bound_sigma`` = 1 the largest offset per axis is
+  0.35 mm and the largest radial offset sqrt(2) x 0.35 = 0.495 mm, the paper's "+-0.49 mm".
+  About 5 % of the episodes are then displaced radially by more than the 0.4 mm clearance.
+- ``per_axis_mm`` (what every pih_drake run so far used, and still the default): each axis is
+  redrawn while |offset| > ``max_mm`` = 0.49 mm, reading "+-0.49 mm" as the per-axis bound; the
+  radial offset then reaches 0.69 mm and about 32 % of the episodes exceed the clearance.
+
+The draw comes from a generator seeded by the episode's seed alone, so (parameters, seed) fixes
+the episode; both rules draw the same stream, only the bound differs.
 
 Pure numpy (no pydrake): the learner and the study use it to describe episodes too.
 """
@@ -16,9 +27,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Paper values (section 5.2): standard deviation and truncation of each offset, millimetres.
+#: Paper values (section 5.2): standard deviation of each offset, millimetres.
 SIGMA_MM = 0.35
+#: Per-axis bound of rule ``per_axis_mm``, millimetres (the paper's "+-0.49 mm" read per axis).
 MAX_MM = 0.49
+#: Bound of rule ``per_axis_sigma`` in standard deviations (the paper's "one standard deviation").
+BOUND_SIGMA = 1.0
+#: The truncation rules, the default first (docs/simulation.md says why it is the default).
+RULES = ("per_axis_mm", "per_axis_sigma")
+DEFAULT_RULE = RULES[0]
+
+
+def truncation_mm(
+    rule: str, sigma_mm: float, max_mm: float = MAX_MM, bound_sigma: float = BOUND_SIGMA
+) -> float:
+    """The per-axis bound of ``rule``, millimetres: ``max_mm`` or ``bound_sigma * sigma_mm``.
+
+    Raises:
+        ValueError: an unknown rule.
+    """
+    if rule == "per_axis_mm":
+        return float(max_mm)
+    if rule == "per_axis_sigma":
+        return float(bound_sigma * sigma_mm)
+    raise ValueError(f"perturbation rule must be one of {', '.join(RULES)}, got {rule!r}")
 
 
 @dataclass(frozen=True)
@@ -78,7 +110,8 @@ def sample_perturbation(
     Args:
         seed: non-negative integer; the same seed always gives the same perturbation.
         sigma_mm: standard deviation of each offset.
-        max_mm: largest accepted magnitude of each offset.
+        max_mm: largest accepted magnitude of each offset (the bound of either rule,
+            :func:`truncation_mm`).
 
     Raises:
         ValueError: seed is not a non-negative integer.

@@ -7,7 +7,9 @@ and degrees.
 
 The perturbation (``pih_drake.sim.perturbation``): the pipe is displaced in the gripper by ``u``
 (in the motion plane, perpendicular to the pipe) and ``v`` (out of the plane), each drawn
-from N(0, 0.35 mm) and redrawn while its magnitude exceeds 0.49 mm.
+from N(0, 0.35 mm) and redrawn while its magnitude exceeds the per-axis bound ``max_mm``
+(0.49 mm by default, rule ``per_axis_mm``; the paper's reading, ``per_axis_sigma``, is 0.35 mm:
+``pih_drake.sim.perturbation.truncation_mm`` turns a rule into this bound).
 
 The capture model. With tilt ``theta`` and rotation-point distance ``y`` the ideal offset
 at first touch is
@@ -60,7 +62,8 @@ class SurrogateSimulator:
         k_y: share of ``y sin theta`` in the ideal offset.
         k_low_mm, k_up_mm, k_v_mm: growth of the capture half-widths with ``sin theta``.
         sigma_mm: standard deviation of each perturbation axis.
-        max_mm: perturbations beyond this magnitude are redrawn.
+        max_mm: perturbations beyond this magnitude are redrawn (the per-axis bound of the
+            perturbation rule, ``pih_drake.sim.perturbation.truncation_mm``).
     """
 
     clearance_mm: float = 0.4

@@ -12,6 +12,7 @@ Validation happens here, completely, before anything is written: every error is 
 
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 from dataclasses import dataclass, field, replace
@@ -34,7 +35,7 @@ from pih_drake.learning.history import ROLLING_WINDOW
 from pih_drake.learning.racing import RaceSettings
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
-from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM
+from pih_drake.sim.perturbation import BOUND_SIGMA, MAX_MM, SIGMA_MM, truncation_mm
 
 PAPER_STUDY = STUDIES_DIR / "paper.yaml"
 QUICK_STUDY = STUDIES_DIR / "quick.yaml"
@@ -162,12 +163,64 @@ class LearnerConfig:
 
 @dataclass(frozen=True)
 class PerturbationConfig:
-    """Grasp offset of the pipe per episode (``pih_drake.sim.perturbation``): each of the two
-    offsets perpendicular to the pipe axis ~ N(0, sigma_mm), redrawn while its magnitude
-    exceeds max_mm."""
+    """Grasp offset of the pipe per episode (``pih_drake.sim.perturbation``, which quotes the
+    paper's sentence): each of the two offsets perpendicular to the pipe axis ~ N(0,
+    sigma_mm), redrawn while its magnitude exceeds the rule's per-axis bound.
+
+    Attributes:
+        sigma_mm: standard deviation of each offset, mm (0: no perturbation).
+        rule: ``per_axis_mm`` (bound ``max_mm``; radial offsets up to sqrt(2) x 0.49 = 0.69
+            mm) or ``per_axis_sigma`` (bound ``bound_sigma`` x ``sigma_mm``, the paper's
+            reading: radial offsets up to 0.495 mm). null: ``per_axis_mm``, the rule of every
+            run made before this field existed, so that an old run's stored config keeps the
+            rule it ran with.
+        max_mm: the per-axis bound of ``per_axis_mm``, mm.
+        bound_sigma: the bound of ``per_axis_sigma`` in standard deviations (null: 1, the
+            paper's "one standard deviation").
+    """
 
     sigma_mm: Annotated[float, between(0, 5)] = SIGMA_MM
+    rule: Literal["per_axis_mm", "per_axis_sigma"] | None = None
     max_mm: Annotated[float, between(0, 5, lo_open=True)] = MAX_MM
+    bound_sigma: Annotated[float | None, between(0, 10, lo_open=True, null=True)] = None
+
+    def __post_init__(self) -> None:
+        sigma_rule = self.resolved_rule == "per_axis_sigma"
+        _require(
+            sigma_rule or self.bound_sigma is None,
+            "simulator.perturbation.bound_sigma applies to rule per_axis_sigma only "
+            f"(rule is {self.resolved_rule})",
+        )
+        _require(
+            not sigma_rule or self.max_mm == MAX_MM,
+            "simulator.perturbation.max_mm applies to rule per_axis_mm only (rule is "
+            "per_axis_sigma: its bound is bound_sigma x sigma_mm)",
+        )
+
+    @property
+    def resolved_rule(self) -> str:
+        """The truncation rule; null is ``per_axis_mm`` (what runs before the field used)."""
+        return self.rule or "per_axis_mm"
+
+    @property
+    def limit_mm(self) -> float:
+        """The per-axis bound of the rule, mm (``pih_drake.sim.perturbation.truncation_mm``)."""
+        k = BOUND_SIGMA if self.bound_sigma is None else self.bound_sigma
+        return truncation_mm(self.resolved_rule, self.sigma_mm, self.max_mm, k)
+
+    def describe(self) -> str:
+        """One phrase for reports: the distribution, the rule and its bound."""
+        if self.sigma_mm == 0:
+            return "none"
+        bound = (
+            f"{self.max_mm:g} mm"
+            if self.resolved_rule == "per_axis_mm"
+            else f"{self.limit_mm / self.sigma_mm:g} sigma = {self.limit_mm:g} mm"
+        )
+        return (
+            f"N(0, {self.sigma_mm:g} mm) per axis, redrawn beyond {bound} "
+            f"(rule {self.resolved_rule}; radial offsets up to {math.sqrt(2) * self.limit_mm:.3f} mm)"
+        )
 
 
 @dataclass(frozen=True)

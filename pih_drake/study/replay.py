@@ -35,7 +35,7 @@ def drake_spec(scenario: str | None, sim_cfg=None) -> SimSpec:
             backend="drake",
             scenario=sim_cfg.scenario,
             sigma_mm=sim_cfg.perturbation.sigma_mm,
-            max_mm=sim_cfg.perturbation.max_mm,
+            max_mm=sim_cfg.perturbation.limit_mm,
         )
     return SimSpec(backend="drake", scenario=scenario)
 

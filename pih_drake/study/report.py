@@ -229,8 +229,8 @@ def build_report(
             else ""
         )
         + ".",
-        f"- Simulator: {cfg.simulator.backend}; perturbation N(0, {cfg.simulator.perturbation.sigma_mm} mm)"
-        f" truncated at {cfg.simulator.perturbation.max_mm} mm; study seed {cfg.seed}.",
+        f"- Simulator: {cfg.simulator.backend}; perturbation {cfg.simulator.perturbation.describe()};"
+        f" study seed {cfg.seed}.",
         f"- Iterations: {len(rows)} of {cfg.iterations} learning simulations; "
         + resample_summary(cfg, table, n_res),
         f"- Wall time: {_fmt_s(wall)} over {len(sessions)} session(s) ("

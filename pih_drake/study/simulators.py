@@ -39,7 +39,8 @@ class SimSpec:
         backend: ``drake`` or ``surrogate``.
         scenario: scenario YAML path (drake; ``None`` = default cell).
         sigma_mm: perturbation standard deviation.
-        max_mm: perturbation truncation.
+        max_mm: per-axis perturbation bound, mm (of the study's rule:
+            ``PerturbationConfig.limit_mm``).
         cost_s: busy CPU time added per episode (surrogate only; emulates a real simulator).
     """
 
@@ -55,7 +56,7 @@ class SimSpec:
             backend=sim.backend,
             scenario=sim.scenario,
             sigma_mm=sim.perturbation.sigma_mm,
-            max_mm=sim.perturbation.max_mm,
+            max_mm=sim.perturbation.limit_mm,
             cost_s=sim.surrogate.cost_s,
         )
 
