@@ -170,6 +170,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="(re)build a run's report from its files")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--naive", metavar="NAIVE_RUN", help="a naive run to compare with")
+    p.add_argument(
+        "--force-limit",
+        type=float,
+        metavar="N",
+        help="recompute the map and candidates for a lower protective-stop limit, from the log",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="with --force-limit: the output folder (default: RUN_DIR-force-limit-NN beside it)",
+    )
     return ap
 
 
@@ -502,6 +513,16 @@ def cmd_report(args, argv) -> int:
     from pih_drake.study.rundir import RunDir
 
     run, cfg = RunDir.open(args.run_dir)
+    from pih_drake.study.report import FORCE_LIMIT_KEY
+
+    source = run.read_meta().get(FORCE_LIMIT_KEY)
+    if source is not None:
+        raise ConfigError(
+            f"RUN_DIR: {run.path} is a force-limit recomputation of {source.get('source')};"
+            " rebuild it with report SOURCE_RUN --force-limit N"
+        )
+    if args.force_limit is not None or args.out is not None:
+        return _force_limit_report(args, run, cfg)
     naive = RunDir.open(args.naive) if args.naive else None
     run.lock()  # the report is written into the run directory
     try:
@@ -511,6 +532,17 @@ def cmd_report(args, argv) -> int:
     for line in describe(run.read_meta()):
         print(line if line == NOT_RECORDED else f"provenance: {line}", file=sys.stderr)
     print(f"{out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _force_limit_report(args, run, cfg) -> int:
+    """``report RUN --force-limit N [--out DIR]``: into a new folder, never over the run's."""
+    from pih_drake.study import report
+
+    if args.force_limit is None:
+        raise ConfigError("--out applies with --force-limit only")
+    out = Path(args.out) if args.out else report.force_limit_folder(run.path, args.force_limit)
+    print(report.build_force_limit_report(run, cfg, args.force_limit, out), file=sys.stderr)
     return EXIT_OK
 
 

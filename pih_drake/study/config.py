@@ -36,6 +36,7 @@ from pih_drake.learning.racing import RaceSettings
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
 from pih_drake.sim.perturbation import BOUND_SIGMA, MAX_MM, SIGMA_MM, truncation_mm
+from pih_drake.sim.settings import ForceLimitN, load_sim_settings
 
 PAPER_STUDY = STUDIES_DIR / "paper.yaml"
 QUICK_STUDY = STUDIES_DIR / "quick.yaml"
@@ -247,6 +248,11 @@ class BackendConfig:
         scenario: cell scenario YAML for the drake backend (default: the default cell).
         perturbation: per-episode grasp perturbation.
         surrogate: options of the surrogate backend.
+        force_limit_N: the protective stop's limit on the contact force on the pipe (averaged
+            over the sim settings' ``force_window_s``), N; the robot's force guard uses it too.
+            null: models/default_sim.yaml's ``force_limit_N``, 150 N (the UR's default safety
+            force), which every run before this field used. ``report --force-limit`` gives a
+            run's answer for any lower limit from its log.
         max_retries: times an episode is retried after its worker process died.
         episode_timeout_s: an episode running longer is killed and recorded as a failure
             with reason ``timeout`` (local executor). ``null``: no limit.
@@ -256,8 +262,16 @@ class BackendConfig:
     scenario: str | None = None
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
     surrogate: SurrogateConfig = field(default_factory=SurrogateConfig)
+    force_limit_N: ForceLimitN | None = None
     max_retries: Annotated[int, between(0, 10)] = 2
     episode_timeout_s: Annotated[float | None, between(0, lo_open=True, null=True)] = None
+
+    @property
+    def resolved_force_limit_N(self) -> float:
+        """The protective stop's limit, N (null: the simulator default's)."""
+        if self.force_limit_N is not None:
+            return float(self.force_limit_N)
+        return float(load_sim_settings().force_limit_N)
 
 
 _SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://\S+$")

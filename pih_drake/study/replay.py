@@ -36,6 +36,7 @@ def drake_spec(scenario: str | None, sim_cfg=None) -> SimSpec:
             scenario=sim_cfg.scenario,
             sigma_mm=sim_cfg.perturbation.sigma_mm,
             max_mm=sim_cfg.perturbation.limit_mm,
+            force_limit_N=sim_cfg.force_limit_N,
         )
     return SimSpec(backend="drake", scenario=scenario)
 

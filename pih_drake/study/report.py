@@ -7,6 +7,7 @@ process that ran the study. Links in a report are relative to the run directory.
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 
@@ -16,10 +17,16 @@ from pih_drake.files import atomic_write_text
 from pih_drake.learning.history import figure4_crossings, rolling_success
 from pih_drake.params import PARAM_NAMES
 from pih_drake.study import plots, provenance, report_html, tables
-from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
+from pih_drake.study.config import KERNEL_REPRESENTATIONS, ConfigError, StudyConfig
 from pih_drake.study.rundir import RunDir
 from pih_drake.study.selection import naive_summary
-from pih_drake.study.summary import RunSummary, summarize
+from pih_drake.study.summary import (
+    RunSummary,
+    at_force_limit,
+    peak_force_N,
+    summarize,
+    summarize_at_force_limit,
+)
 
 
 def progress_marks(n: int, count: int = 8) -> tuple[int, ...]:
@@ -158,14 +165,40 @@ def certificate_line(cfg: StudyConfig, chosen: dict) -> str:
     )
 
 
+def force_limit_line(cfg: StudyConfig) -> str:
+    """The report's line on the protective stop (the Drake backend only)."""
+    if cfg.simulator.backend != "drake":
+        return "- Protective stop: none (the surrogate backend models no contact force)."
+    return (
+        f"- Protective stop: {cfg.simulator.resolved_force_limit_N:g} N on the contact force "
+        "averaged over the stop's window (`simulator.force_limit_N`; the UR's default safety "
+        "force is 150 N); `report . --force-limit N` recomputes this report for a lower limit."
+    )
+
+
+def peak_force_stats(rows: list[dict]) -> dict[int, tuple[float, float]]:
+    """Per grid index, the median and 95th percentile of the episodes' logged peak forces, N."""
+    by: dict[int, list[float]] = {}
+    for r in rows:
+        f = peak_force_N(r)
+        if f is not None:
+            by.setdefault(int(r["index"]), []).append(f)
+    return {i: (float(np.median(v)), float(np.percentile(v, 95))) for i, v in by.items()}
+
+
 def build_report(
-    run: RunDir, cfg: StudyConfig, naive=None, summary: RunSummary | None = None
+    run: RunDir,
+    cfg: StudyConfig,
+    naive=None,
+    summary: RunSummary | None = None,
+    note: list[str] | None = None,
 ) -> Path:
     """(Re)build a run's report.md, tables and figures from its files.
 
     Args:
         naive: ``(run, cfg)`` of a naive run, whose per-point rates join the candidates table.
         summary: the learn run's summary if the caller has it (else it is computed here).
+        note: markdown lines put first under the title (what this report is, if not the run's).
     """
     kind = run.kind
     if kind == "naive":
@@ -217,6 +250,7 @@ def build_report(
     lines = [
         f"# Study report: {cfg.name}",
         "",
+        *(note or []),
         "## What was run",
         "",
         f"- Learner: {learner_summary(cfg.learner, learner)}"
@@ -231,6 +265,7 @@ def build_report(
         + ".",
         f"- Simulator: {cfg.simulator.backend}; perturbation {cfg.simulator.perturbation.describe()};"
         f" study seed {cfg.seed}.",
+        force_limit_line(cfg),
         f"- Iterations: {len(rows)} of {cfg.iterations} learning simulations; "
         + resample_summary(cfg, table, n_res),
         f"- Wall time: {_fmt_s(wall)} over {len(sessions)} session(s) ("
@@ -280,6 +315,10 @@ def build_report(
     if table and "status" in table[0]:
         head += " sequential |"
         sep += " --- |"
+    peaks = peak_force_stats(res_rows)
+    if peaks:
+        head += " peak force [N], median / 95 % |"
+        sep += " --- |"
     lines += [head, sep]
     for t in table:
         line = (
@@ -292,10 +331,20 @@ def build_report(
         line += f" {_pct(t['mean'])} +- {_pct(t['ci'])} (n={t['n']}) |" if t["n"] else " - |"
         if "status" in t:
             line += f" {t['status'] or '-'} |"
+        if peaks:
+            pk = peaks.get(t["index"])
+            line += f" {pk[0]:.0f} / {pk[1]:.0f} |" if pk else " - |"
         lines.append(line)
     mark = 2000 if len(grid) > 2000 else len(grid) // 2
     crossings = figure4_crossings(out, cand, window, mark)
     m80, m90, cmark = crossings["to_80"], crossings["to_90"], crossings["to_lt_mark"]
+    if peaks:
+        lines += [
+            "",
+            "Peak force: the largest contact force on the pipe averaged over the protective"
+            " stop's window, per re-sampling episode (the number the stop compares with its"
+            " limit).",
+        ]
     lines += [
         "",
         "## Progress (the paper's Figure 4)",
@@ -392,3 +441,145 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     atomic_write_text(path, "\n".join(lines) + "\n")
     report_html.write_beside(path)
     return path
+
+
+# --- a lower force limit -----------------------------------------------------------------
+#: run.json key of a force-limit recomputation (its source run and the limits).
+FORCE_LIMIT_KEY = "force_limit_recomputation"
+
+
+def force_limit_folder(run_path: Path, limit_N: float) -> Path:
+    """The default output of ``report RUN --force-limit N``: a folder beside the run."""
+    return run_path.parent / f"{run_path.name}-force-limit-{limit_N:g}N"
+
+
+def check_force_limit(cfg: StudyConfig, limit_N: float, where: str) -> None:
+    """Refuse a limit the log cannot answer: above the run's, or a run without forces.
+
+    Raises:
+        ConfigError: one line naming ``--force-limit`` and the allowed range.
+    """
+    if cfg.simulator.backend != "drake":
+        raise ConfigError(
+            f"--force-limit: {where} ran the {cfg.simulator.backend} backend, which logs no force"
+        )
+    run_limit = cfg.simulator.resolved_force_limit_N
+    if not (0 < limit_N <= run_limit):
+        raise ConfigError(
+            f"--force-limit must be in (0, {run_limit:g}] N for {where}, got {limit_N:g}: a"
+            f" higher limit than the run's {run_limit:g} N needs new episodes (the stop ended"
+            " the episodes above it)"
+        )
+
+
+def build_force_limit_report(run: RunDir, cfg: StudyConfig, limit_N: float, out: Path) -> Path:
+    """The run's report as if its protective stop had been at ``limit_N``, from its logs.
+
+    Written into ``out``, a new folder (or a previous recomputation, replaced whole): the
+    run's config.yaml and run.json, the relabelled logs (``summary.at_force_limit``) and the
+    report built from them; the run itself is not touched. Built in a temporary sibling and
+    renamed, so a kill leaves no half-written folder.
+
+    Raises:
+        ConfigError: a limit the log cannot answer (:func:`check_force_limit`), or ``out``
+            exists and is not a force-limit recomputation.
+    """
+    import shutil
+
+    check_force_limit(cfg, limit_N, str(run.path))
+    out = Path(out)
+    if out.exists():
+        meta = out / RunDir.META
+        ok = out.is_dir() and meta.is_file() and FORCE_LIMIT_KEY in meta.read_text()
+        if not ok:
+            raise ConfigError(f"--out: {out} exists and is not a force-limit recomputation")
+    kind = run.kind
+    if kind not in ("learn", "naive"):
+        raise ConfigError(f"--force-limit: {run.path} is a {kind} run (learn and naive only)")
+    log = run.log("naive" if kind == "naive" else "learn")
+    if not (log.path.is_file() or log.gz.is_file()):
+        raise ConfigError(f"--force-limit: {run.path} keeps no {log.path.name} to recompute from")
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    try:
+        for name in (RunDir.CONFIG, RunDir.META):
+            shutil.copy(run.file(name), tmp / name)
+        copy = RunDir(tmp)
+        run_limit = cfg.simulator.resolved_force_limit_N
+        meta = copy.read_meta()
+        meta[FORCE_LIMIT_KEY] = {
+            "source": run.path.name,
+            "limit_N": limit_N,
+            "run_limit_N": run_limit,
+        }
+        meta["stages"]["replays"] = {
+            "why": f"not copied (the replays of {run.path.name} are at its limit)"
+        }
+        copy.write_meta(meta)
+        if kind == "naive":
+            rows, counts = at_force_limit(run.log("naive").read(), limit_N)
+            copy.log("naive").rewrite(rows)
+            path = build_naive_report(copy, cfg, rows)
+            _prepend(path, force_limit_note(run, limit_N, run_limit, {"naive": counts}, None))
+        else:
+            s, fresh, counts = summarize_at_force_limit(run, cfg, limit_N)
+            copy.log("learn").rewrite(s.rows)
+            if s.resample_rows:
+                copy.log("resample").rewrite(s.resample_rows)
+            note = force_limit_note(run, limit_N, run_limit, counts, fresh)
+            path = build_report(copy, cfg, summary=s, note=note)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out / path.name
+
+
+def _prepend(path: Path, lines: list[str]) -> None:
+    """Put ``lines`` under the title of a report.md (and rebuild its HTML page)."""
+    head, _, rest = path.read_text().partition("\n\n")
+    atomic_write_text(path, head + "\n\n" + "\n".join(lines) + "\n" + rest)
+    report_html.write_beside(path)
+
+
+def force_limit_note(
+    run: RunDir, limit_N: float, run_limit_N: float, counts: dict, fresh: list[dict] | None
+) -> list[str]:
+    """What a force-limit recomputation is, how it is read, and what it changed."""
+    changed = "; ".join(
+        f"{stage}: {c['successes_lost']} of {c['successes']} successes ({c['episodes']} episodes)"
+        " become failures"
+        + (
+            f" ({c['no_force']} episodes without a logged force kept as logged)"
+            if c["no_force"]
+            else ""
+        )
+        for stage, c in counts.items()
+    )
+    lines = [
+        f"**Recomputed for a protective stop at {limit_N:g} N** from the logs of "
+        f"`{run.path.name}` (run at {run_limit_N:g} N; `report RUN --force-limit {limit_N:g}`)."
+        " Each episode logs its peak contact force averaged over the stop's window, the number"
+        f" the stop compares with its limit: an episode whose peak exceeds {limit_N:g} N fails"
+        " (reason `force_stop`), a logged success included, since the stop would have ended it;"
+        " the others keep their logged outcome. Exact per episode; a run at this limit would"
+        " have spent its episodes elsewhere. A higher limit needs new episodes.",
+        "",
+        f"- Changed: {changed}.",
+    ]
+    if fresh is not None:
+        lines += [
+            "- The map is a fresh learner told the relabelled learning episodes; the table below"
+            " is the run's own candidates with their relabelled re-sampling episodes as"
+            " fixed-count binomials (the sequential decisions were taken at the run's limit)."
+            " The relabelled map ranks best: "
+            + ", ".join(
+                f"{c['index']} (x {c['x_mm']:.2f}, theta {c['theta_deg']:.2f}, phi"
+                f" {c['phi_deg']:.2f}: {_pct(c['estimate'])} %)"
+                for c in fresh[:5]
+            )
+            + ".",
+        ]
+    return [*lines, ""]

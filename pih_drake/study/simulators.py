@@ -42,6 +42,7 @@ class SimSpec:
         max_mm: per-axis perturbation bound, mm (of the study's rule:
             ``PerturbationConfig.limit_mm``).
         cost_s: busy CPU time added per episode (surrogate only; emulates a real simulator).
+        force_limit_N: the protective stop's limit (drake; ``None``: the sim settings').
     """
 
     backend: str = "surrogate"
@@ -49,6 +50,7 @@ class SimSpec:
     sigma_mm: float = SIGMA_MM
     max_mm: float = MAX_MM
     cost_s: float = 0.0
+    force_limit_N: float | None = None
 
     @classmethod
     def from_config(cls, sim) -> SimSpec:
@@ -58,6 +60,7 @@ class SimSpec:
             sigma_mm=sim.perturbation.sigma_mm,
             max_mm=sim.perturbation.limit_mm,
             cost_s=sim.surrogate.cost_s,
+            force_limit_N=sim.force_limit_N,
         )
 
 
@@ -146,11 +149,17 @@ class DrakeBackend:
     """
 
     def __init__(self, spec: SimSpec):
+        from dataclasses import replace
+
         from pih_drake.cell.scenario import load_scenario
         from pih_drake.sim.runner import EpisodeRunner  # lazily: only worker processes load pydrake
+        from pih_drake.sim.settings import load_sim_settings
 
         self.spec = spec
-        self.runner = EpisodeRunner(load_scenario(spec.scenario))
+        settings = load_sim_settings()
+        if spec.force_limit_N is not None:
+            settings = replace(settings, force_limit_N=spec.force_limit_N)
+        self.runner = EpisodeRunner(load_scenario(spec.scenario), settings)
 
     def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
         from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation

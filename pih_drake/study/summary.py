@@ -55,8 +55,9 @@ class RunSummary:
         return _choose(cfg, self.grid, self.learner, self.batches, self.candidates, run)
 
 
-def _choose(cfg, grid, learner, batches, candidates, run: RunDir) -> RunSummary:
-    resample_rows = run.log("resample").read()
+def _choose(cfg, grid, learner, batches, candidates, run: RunDir, resample_rows=None) -> RunSummary:
+    if resample_rows is None:
+        resample_rows = run.log("resample").read()
     table = selection.resample_table(cfg, candidates, resample_rows)
     chosen = selection.choose(table)
     rows = [r for b in batches for r in b]
@@ -85,4 +86,98 @@ def summarize(run: RunDir, cfg: StudyConfig, learner=None) -> RunSummary:
     return _choose(cfg, grid, learner, batches, candidates, run)
 
 
-__all__ = ["RunSummary", "summarize"]
+# --- a lower force limit, from the log alone ---------------------------------------------
+#: The reason of an episode the lower limit stops: the protective stop, read from the log
+#: (whether the end face was inside the bore at that moment, excessive_force, or in front
+#: of it, jammed, is not logged).
+FORCE_STOP = "force_stop"
+
+
+def peak_force_N(row: dict) -> float | None:
+    """The logged peak of the window-averaged contact force of an episode, N (or ``None``)."""
+    v = (row.get("diag") or {}).get("peak_force_N")
+    return float(v) if isinstance(v, (int, float)) and v == v else None
+
+
+def at_force_limit(rows: list[dict], limit_N: float) -> tuple[list[dict], dict]:
+    """The logged episodes as a protective stop at ``limit_N`` (<= the run's limit) judges them.
+
+    The logged ``peak_force_N`` is the largest window-averaged force of the episode, the very
+    number the stop compares with its limit (``pih_drake.sim.outcome.force_stop``), and the
+    episode up to its end is the same physics at any limit. So an episode whose peak exceeds
+    ``limit_N`` fails at the lower limit, a success with a peak above ``limit_N`` included
+    (reason ``force_stop``): the stop would have ended it at the first step its averaged force
+    passed ``limit_N``. A logged failure stays a failure with its logged reason (which kind of
+    failure an earlier stop would have been is not in the log), and every episode whose peak
+    stayed at or below ``limit_N`` keeps its logged outcome: the lower stop never fired. Exact
+    per episode; a study run at ``limit_N`` would differ only in which episodes its learner
+    chose to run.
+
+    Returns:
+        The rows (copies where changed: ``success`` false, reason ``force_stop``,
+        ``diag.logged_reason``), and counts: ``episodes``, ``successes`` (logged),
+        ``successes_lost`` (successes now failures) and ``no_force`` (rows without a logged
+        force, kept as logged).
+    """
+    out, lost, missing = [], 0, 0
+    for r in rows:
+        f = peak_force_N(r)
+        missing += f is None
+        if f is None or f <= limit_N or not r["success"]:
+            out.append(r)
+            continue
+        lost += 1
+        diag = dict(r.get("diag") or {}, logged_reason=r.get("reason", ""))
+        out.append(dict(r, success=False, reason=FORCE_STOP, diag=diag))
+    counts = {
+        "episodes": len(rows),
+        "successes": sum(bool(r["success"]) for r in rows),
+        "successes_lost": lost,
+        "no_force": missing,
+    }
+    return out, counts
+
+
+def summarize_at_force_limit(
+    run: RunDir, cfg: StudyConfig, limit_N: float, original: RunSummary | None = None
+) -> tuple[RunSummary, list[dict], dict]:
+    """A learn run's summary at a lower force limit, from its logs alone.
+
+    The learner is a fresh one told the relabelled learning episodes in log order (the map
+    the run's evidence gives at ``limit_N``; it is not replayed through ``ask``, since it
+    would have chosen other points). The candidates are the run's own (with this learner's
+    estimates), whose re-sampling
+    episodes are relabelled too, tabulated as fixed-count binomials (the sequential
+    procedure's decisions were taken at the run's limit and are not recomputed); the chosen
+    set is the one with the highest re-sampled mean.
+
+    Returns:
+        The summary, the candidates the relabelled map itself ranks best (learner estimates
+        only), and the counts of :func:`at_force_limit` for ``learn`` and ``resample``.
+    """
+    from dataclasses import replace
+
+    from pih_drake.study.learners import make_learner
+
+    if original is None:
+        original = summarize(run, cfg)
+    grid = original.grid
+    learn_rows, learn_counts = at_force_limit(original.rows, limit_N)
+    res_rows, res_counts = at_force_limit(original.resample_rows, limit_N)
+    by_sample = {r["sample"]: r for r in learn_rows}
+    batches = [[by_sample[r["sample"]] for r in b] for b in original.batches]
+    learner = make_learner(cfg, grid)
+    for b in batches:
+        learner.tell([r["index"] for r in b], [r["success"] for r in b])
+    mean, hw = learner.estimate()
+    cands = [
+        dict(c, estimate=float(mean[c["index"]]), half_width=float(hw[c["index"]]))
+        for c in original.candidates
+    ]
+    fixed = replace(cfg, resample=replace(cfg.resample, mode="fixed"))
+    s = _choose(fixed, grid, learner, batches, cands, run, res_rows)
+    fresh = selection.candidates_table(learner, grid, cfg.resample.candidates)
+    return s, fresh, {"learn": learn_counts, "resample": res_counts}
+
+
+__all__ = ["RunSummary", "at_force_limit", "summarize", "summarize_at_force_limit"]
