@@ -11,6 +11,15 @@ configurations on the same worker, interleaved.
     python -m benchmarks.bench_fidelity compare           # the default settings vs the reference
     python -m benchmarks.bench_fidelity compare --sim time_step_s=0.004 \
         --scenario contact.pipe.margin_m=0.00015        # any candidate
+    python -m benchmarks.bench_fidelity converge --subset 200   # the convergence rows
+
+``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``): the step row
+(1 ms against 0.5 ms), the mesh row (the pipe's resolution hint 1 mm against 0.5 mm, at 1 ms)
+and today's default against the chosen reference (margin 0, 1 ms, 1 mm), each as agreement
+with its Wilson 95 % interval, successes lost and gained, per stratum and over the success
+strata, and the cost of each configuration against the default per episode, measured in the
+same run on the same workers. ``--subset N`` takes a stratified subset of the set
+(``stratified_subset``); ``--report-only`` prints what the results file holds so far.
 
 The set (``make-set``, deterministic): the chosen set of the paper study (x = -0.59 mm,
 theta = 28.6 deg, phi = 0) and its eight grid neighbours at phi = 0, 40 seeds each; 300
@@ -208,11 +217,17 @@ def code_hash() -> str:
     """Hash of the simulator's code and models: a results file is reused only by the same code."""
     root = HERE.parent
     h = hashlib.sha256()
-    for f in sorted([*(root / "pih_drake").glob("*.py"), *(root / "models").rglob("*")]):
+    code = [*(root / "pih_drake").glob("*.py")]
+    for sub in SIMULATOR_PACKAGES:
+        code += (root / "pih_drake" / sub).rglob("*.py")
+    for f in sorted([*code, *(root / "models").rglob("*")]):
         if f.is_file():
             h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
     return h.hexdigest()[:12]
 
+
+#: The subpackages an episode's outcome depends on (the study and learner layers do not).
+SIMULATOR_PACKAGES = ("cell", "trajectory", "sim")
 
 _RUNNERS: dict = {}
 
@@ -243,8 +258,8 @@ def _episode(name: str, job: dict) -> dict:
     )
 
 
-def run_jobs(confs: dict, jobs: list[tuple[str, dict]], log: Path, workers: int) -> list[dict]:
-    """Run (config name, pair) jobs on ``workers`` processes, appending to JSONL ``log``."""
+def read_log(log: Path) -> dict:
+    """The finished episodes of JSONL ``log``, by (config name, pair key); none if absent."""
     done = {}
     if log.exists():
         for line in log.read_text().splitlines():
@@ -253,6 +268,12 @@ def run_jobs(confs: dict, jobs: list[tuple[str, dict]], log: Path, workers: int)
             except json.JSONDecodeError:
                 continue  # a line cut by a kill
             done[(d["config"], key(d))] = d
+    return done
+
+
+def run_jobs(confs: dict, jobs: list[tuple[str, dict]], log: Path, workers: int) -> list[dict]:
+    """Run (config name, pair) jobs on ``workers`` processes, appending to JSONL ``log``."""
+    done = read_log(log)
     todo = [(n, j) for n, j in jobs if (n, key(j)) not in done]
     print(f"{len(jobs) - len(todo)} of {len(jobs)} episodes already in {log.name}", flush=True)
     log.parent.mkdir(parents=True, exist_ok=True)
@@ -391,9 +412,187 @@ def timing_sample(pairs: list[dict], n: int) -> list[dict]:
     return pairs[::step][:n]
 
 
+# -- convergence ---------------------------------------------------------------------------
+#: Margin 0 on both contact geometries (scenario overrides).
+MARGIN_0 = {"contact.pipe.margin_m": 0.0, "contact.fitting.margin_m": 0.0}
+#: The convergence configurations: today's simulator settings (the speed rules kept: the
+#: start clearance, 0.5 mm, stays >= a zero margin) with one numerical setting changed each.
+CONVERGENCE = {
+    "default": {"sim": {}, "scenario": {}},
+    "m0_1ms": {"sim": {"time_step_s": 0.001}, "scenario": dict(MARGIN_0)},
+    "m0_05ms": {"sim": {"time_step_s": 0.0005}, "scenario": dict(MARGIN_0)},
+    "m0_1ms_res05": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
+    },
+}
+#: The chosen reference: margin 0 at 1 ms with the 1 mm resolution hint, the coarse end of both
+#: convergence rows (it is the reference only while both rows show it converged).
+CONVERGED_REFERENCE = "m0_1ms"
+#: The rows printed: (label, reference config, candidate config).
+CONVERGENCE_ROWS = (
+    ("step: 1 ms vs 0.5 ms, margin 0", "m0_05ms", "m0_1ms"),
+    ("mesh: resolution hint 1 mm vs 0.5 mm, margin 0, 1 ms", "m0_1ms_res05", "m0_1ms"),
+    ("default (today's) vs the reference (margin 0, 1 ms)", CONVERGED_REFERENCE, "default"),
+)
+#: The strata of the success region (the chosen set, its neighbours and the region sample).
+SUCCESS_STRATA = ("chosen", "neighbour", "region")
+STRATA = ("chosen", "neighbour", "region", "border", "grid")
+
+
+def stratified_subset(pairs: list[dict], n: int) -> list[dict]:
+    """``n`` pairs of the set, each stratum in proportion to its size, evenly spaced in it.
+
+    The shares are rounded by the largest remainder so that they add up to ``n``; within a
+    stratum the pairs are taken at even spacing in set order (deterministic).
+    """
+    if n >= len(pairs):
+        return list(pairs)
+    by: dict[str, list[dict]] = {}
+    for p in pairs:
+        by.setdefault(p["stratum"], []).append(p)
+    exact = {s: n * len(v) / len(pairs) for s, v in by.items()}
+    take = {s: int(e) for s, e in exact.items()}
+    for s in sorted(exact, key=lambda s: take[s] - exact[s])[: n - sum(take.values())]:
+        take[s] += 1
+    out = []
+    for s, v in by.items():
+        out += [v[i * len(v) // take[s]] for i in range(take[s])]
+    return out
+
+
+def compare_outcomes(ref: list[dict], cand: list[dict]) -> dict:
+    """Pair-by-pair agreement of candidate outcomes with reference outcomes, with intervals.
+
+    Args:
+        ref, cand: episode rows (``stratum``, the pair's key fields, ``success``) of the same
+            pairs; only pairs present in both are compared.
+
+    Returns:
+        ``n``, ``agree``, ``agreement`` and its Wilson 95 % interval ``agreement_ci``; ``lost``
+        (reference successes the candidate fails), ``gained`` (the reverse) and ``net_lost``
+        (lost - gained: the bias in successes); the success rates of both with intervals; the
+        same agreement per stratum and over the success strata (``by_stratum``,
+        ``success_strata``).
+    """
+    rb = {key(r): r for r in ref}
+    pairs = [(rb[key(c)], c) for c in cand if key(c) in rb]
+
+    def tally(sub: list[tuple[dict, dict]]) -> dict:
+        n = len(sub)
+        agree = sum(r["success"] == c["success"] for r, c in sub)
+        lost = sum(r["success"] and not c["success"] for r, c in sub)
+        gained = sum(c["success"] and not r["success"] for r, c in sub)
+        kr, kc = sum(r["success"] for r, _ in sub), sum(c["success"] for _, c in sub)
+        nan = (float("nan"), float("nan"))
+        return {
+            "n": n,
+            "agree": agree,
+            "agreement": agree / n if n else float("nan"),
+            "agreement_ci": _ci(agree, n) if n else nan,
+            "lost": lost,
+            "gained": gained,
+            "net_lost": lost - gained,
+            "success_reference": kr,
+            "success_candidate": kc,
+            "success_reference_ci": _ci(kr, n) if n else nan,
+            "success_candidate_ci": _ci(kc, n) if n else nan,
+        }
+
+    out = tally(pairs)
+    out["by_stratum"] = {
+        s: tally([(r, c) for r, c in pairs if r["stratum"] == s])
+        for s in STRATA
+        if any(r["stratum"] == s for r, _ in pairs)
+    }
+    out["success_strata"] = tally([(r, c) for r, c in pairs if r["stratum"] in SUCCESS_STRATA])
+    return out
+
+
+def cost_ratio(rows_a: list[dict], rows_b: list[dict]) -> dict:
+    """Per-episode cost of configuration a against b on the pairs both ran (CPU and wall)."""
+    ba = {key(r): r for r in rows_a}
+    common = [(ba[key(r)], r) for r in rows_b if key(r) in ba]
+    out = {"n": len(common)}
+    for f in ("cpu_s", "wall_time_s"):
+        a, b = [x[f] for x, _ in common], [y[f] for _, y in common]
+        out[f] = {
+            "a_mean": float(np.mean(a)) if a else float("nan"),
+            "b_mean": float(np.mean(b)) if b else float("nan"),
+            "ratio": float(sum(a) / sum(b)) if b and sum(b) > 0 else float("nan"),
+        }
+    return out
+
+
+def _tally_line(t: dict) -> str:
+    lo, hi = t["agreement_ci"]
+    return (
+        f"{t['agree']}/{t['n']} = {t['agreement']:.3f} [{lo:.3f}, {hi:.3f}], "
+        f"lost {t['lost']}, gained {t['gained']} (net {t['net_lost']:+d}); success "
+        f"{t['success_reference']} -> {t['success_candidate']}"
+    )
+
+
+def print_convergence(results: dict[str, list[dict]]) -> dict:
+    """Print the convergence rows and the cost of each config against the default; return them."""
+    out: dict = {"rows": {}, "cost_vs_default": {}}
+    for label, ref_name, cand_name in CONVERGENCE_ROWS:
+        t = compare_outcomes(results.get(ref_name, []), results.get(cand_name, []))
+        out["rows"][label] = t
+        print(f"{label} ({cand_name} against {ref_name}):")
+        if not t["n"]:
+            print("  no pairs run by both yet")
+            continue
+        print(f"  all {_tally_line(t)}")
+        print(f"  success strata {_tally_line(t['success_strata'])}")
+        for s, ts in t["by_stratum"].items():
+            print(f"    {s:9s} {_tally_line(ts)}")
+    for name in CONVERGENCE:
+        if name == "default" or not results.get(name):
+            continue
+        c = cost_ratio(results[name], results.get("default", []))
+        out["cost_vs_default"][name] = c
+        if c["n"]:
+            cpu, wall = c["cpu_s"], c["wall_time_s"]
+            print(
+                f"cost of {name} against the default, {c['n']} pairs of the same run: CPU "
+                f"{cpu['a_mean']:.2f} s vs {cpu['b_mean']:.2f} s per episode = {cpu['ratio']:.2f}x; "
+                f"wall {wall['a_mean']:.2f} s vs {wall['b_mean']:.2f} s = {wall['ratio']:.2f}x"
+            )
+    return out
+
+
+def convergence(pairs: list[dict], workers: int, names: list[str], report_only: bool) -> dict:
+    """Run (or, ``report_only``, read) the convergence configs on ``pairs`` and print the rows.
+
+    The episodes go to one resumable JSONL log; each config's name there carries the hash of
+    its overrides and of the simulator's code, so a code change starts afresh. The configs
+    run interleaved pair by pair on the same workers (their costs are comparable), in the
+    order of ``names`` (the first rows first when the run is cut short).
+    """
+    tag = code_hash()
+    full = {n: f"{n}-{conf_hash(dict(CONVERGENCE[n], code=tag))}" for n in names}
+    log = RESULTS / "fidelity_converge.jsonl"
+    print(f"convergence on {len(pairs)} pairs, log {log.name}: {full}")
+    if report_only:
+        done = read_log(log)
+        results = {
+            n: [done[(f, key(p))] for p in pairs if (f, key(p)) in done] for n, f in full.items()
+        }
+    else:
+        jobs = [(full[n], p) for p in pairs for n in names if n != "m0_1ms_res05"]
+        jobs += [(full[n], p) for p in pairs for n in names if n == "m0_1ms_res05"]
+        rows = run_jobs({f: CONVERGENCE[n] for n, f in full.items()}, jobs, log, workers)
+        results = {n: [r for r in rows if r["config"] == f] for n, f in full.items()}
+    print({n: len(v) for n, v in results.items()}, "episodes per config")
+    return print_convergence(results)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("command", choices=["make-set", "reference", "compare", "early-check"])
+    ap.add_argument(
+        "command", choices=["make-set", "reference", "compare", "early-check", "converge"]
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--sim", nargs="*", default=[], help="SimSettings overrides key=value")
     ap.add_argument("--scenario", nargs="*", default=[], help="scenario overrides a.b.c=value")
@@ -405,6 +604,19 @@ def main(argv: list[str] | None = None) -> int:
         help="compare: only the timed sample (outcomes from an early-check of the same config)",
     )
     ap.add_argument("--json", type=Path, help="write the summary here")
+    ap.add_argument(
+        "--subset", type=int, default=0, help="converge: a stratified subset of N pairs"
+    )
+    ap.add_argument(
+        "--configs",
+        nargs="*",
+        default=list(CONVERGENCE),
+        choices=list(CONVERGENCE),
+        help="converge: the configs to run (default all)",
+    )
+    ap.add_argument(
+        "--report-only", action="store_true", help="converge: report the logged episodes only"
+    )
     a = ap.parse_args(argv)
 
     if a.command == "make-set":
@@ -421,6 +633,13 @@ def main(argv: list[str] | None = None) -> int:
     pairs = load_set()
     if a.limit:
         pairs = timing_sample(pairs, a.limit)
+    if a.command == "converge":
+        if a.subset:
+            pairs = stratified_subset(pairs, a.subset)
+        summary = convergence(pairs, a.workers, a.configs, a.report_only)
+        if a.json:
+            a.json.write_text(json.dumps(summary, indent=1))
+        return 0
     if a.command == "reference":
         confs = {"reference": REFERENCE}
         rows = run_jobs(
