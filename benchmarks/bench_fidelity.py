@@ -232,15 +232,26 @@ SIMULATOR_PACKAGES = ("cell", "trajectory", "sim")
 _RUNNERS: dict = {}
 
 
+_PERTURBATION_MM: dict = {}
+
+
 def _init(confs: dict) -> None:
     for name, c in confs.items():
         _RUNNERS[name] = build_runner(c)
+        # a config may name the perturbation's per-axis bound (else the runner's own draw)
+        _PERTURBATION_MM[name] = c.get("perturbation_max_mm")
 
 
 def _episode(name: str, job: dict) -> dict:
+    from pih_drake.sim.perturbation import SIGMA_MM, sample_perturbation
+
     c0 = time.process_time()
+    bound = _PERTURBATION_MM.get(name)
+    pert = None if bound is None else sample_perturbation(job["seed"], SIGMA_MM, bound)
     r = _RUNNERS[name].run(
-        ActionParams(job["x_mm"], job["theta_deg"], job["phi_deg"], job["y_mm"]), job["seed"]
+        ActionParams(job["x_mm"], job["theta_deg"], job["phi_deg"], job["y_mm"]),
+        job["seed"],
+        perturbation=pert,
     )
     cpu = time.process_time() - c0
     return dict(
