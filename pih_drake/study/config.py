@@ -249,8 +249,8 @@ class BackendConfig:
         perturbation: per-episode grasp perturbation.
         surrogate: options of the surrogate backend.
         force_limit_N: the protective stop's limit on the contact force on the pipe (averaged
-            over the sim settings' ``force_window_s``), N; the robot's force guard uses it too.
-            null: models/default_sim.yaml's ``force_limit_N``, 150 N (the UR's default safety
+            over the sim settings' ``force_window_s``), N (the drake backend; ``export`` still
+            arms the robot's guard from the sim settings, so keep them equal). null: models/default_sim.yaml's ``force_limit_N``, 150 N (the UR's default safety
             force), which every run before this field used. ``report --force-limit`` gives a
             run's answer for any lower limit from its log.
         max_retries: times an episode is retried after its worker process died.
