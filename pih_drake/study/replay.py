@@ -36,7 +36,8 @@ def drake_spec(scenario: str | None, sim_cfg=None) -> SimSpec:
             backend="drake",
             scenario=sim_cfg.scenario,
             sigma_mm=sim_cfg.perturbation.sigma_mm,
-            max_mm=sim_cfg.perturbation.max_mm,
+            max_mm=sim_cfg.perturbation.limit_mm,
+            force_limit_N=sim_cfg.force_limit_N,
         )
     return SimSpec(backend="drake", scenario=scenario)
 
