@@ -8,7 +8,9 @@ import pytest
 
 from pih_drake.study.__main__ import main
 from pih_drake.study.config import ConfigError, load_study
+from pih_drake.study.rows import RowRules
 from pih_drake.study.rundir import RunDir
+from pih_drake.study.seeds import episode_seed
 from pih_drake.study.simulators import SimSpec
 from pih_drake.study.summary import FORCE_STOP, at_force_limit
 
@@ -25,6 +27,8 @@ def _row(sample, index, success, peak, reason=None, rep=0):
         "success": success,
         "reason": reason or ("inserted" if success else "excessive_force"),
         "wall_s": 0.1,
+        "worker": None,
+        "t": 1.8e9,
     }
     if peak is not None:
         row["diag"] = {"peak_force_N": peak}
@@ -81,6 +85,19 @@ def _naive_run(tmp_path: Path) -> Path:
         _row(3, 1, True, 90.0),
         _row(4, 1, False, 160.0, rep=1),
         _row(5, 1, True, 149.0, rep=2),
+    ]
+    # complete rows as the study logs them: this run's seeds, grid points and identity
+    rules = RowRules("naive", cfg, run.read_meta()["config_sha256"])
+    grid = cfg.grid.build()
+    rows = [
+        rules.stamp(
+            {
+                **r,
+                "seed": episode_seed(cfg.seed, "naive", r["index"], r["rep"]),
+                **grid.params(r["index"]).as_dict(),
+            }
+        )
+        for r in rows
     ]
     (run.path / "naive.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     return run.path

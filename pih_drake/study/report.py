@@ -526,9 +526,10 @@ def build_force_limit_report(run: RunDir, cfg: StudyConfig, limit_N: float, out:
             "limit_N": limit_N,
             "run_limit_N": run_limit,
         }
-        meta["stages"]["replays"] = {
-            "why": f"not copied (the replays of {run.path.name} are at its limit)"
-        }
+        if kind == "learn":  # a naive run has no replays stage
+            meta["stages"]["replays"] = {
+                "why": f"not copied (the replays of {run.path.name} are at its limit)"
+            }
         copy.write_meta(meta)
         if kind == "naive":
             rows, counts = at_force_limit(run.log("naive").read(), limit_N)
