@@ -7,7 +7,15 @@ import pytest
 
 from pih_drake.config import ConfigError, from_dict, to_dict
 from pih_drake.learning import EliminationLearner, KDERepresentation
-from pih_drake.learning.stopping import StopConfig, StopRule, decide, replay, waiting_for
+from pih_drake.learning.stopping import (
+    Check,
+    StopConfig,
+    StopRule,
+    decide,
+    replay,
+    scaled_half_width,
+    waiting_for,
+)
 from pih_drake.params import GridAxis, ParameterGrid
 
 GRID = ParameterGrid(
@@ -173,6 +181,46 @@ def test_the_config_is_checked_like_a_study_config_field():
         from_dict(StopConfig, {"kind": "never"}, "learn.stop")
     with pytest.raises(ConfigError, match=r"^learn\.stop\.slack must be in \[0, 0\.5\], got 0\.7$"):
         from_dict(StopConfig, {"slack": 0.7}, "learn.stop")
+
+
+def test_the_settled_half_width_scales_with_the_gap_to_the_target():
+    assert StopConfig().settled_half_width == 0.03  # the paper's 99 %: the rule as measured
+    assert StopConfig(target=0.95).settled_half_width == 0.15  # the quick study's 95 %
+    assert scaled_half_width(0.9) == 0.3
+    assert StopConfig(target=0.95, max_half_width=0.03).settled_half_width == 0.03  # set: kept
+
+
+def leader_checks(mean: float, half_width: float) -> list[Check]:
+    """Two checks at 200 and 250 simulations with the same top 3, led by (mean, half_width)."""
+    return [
+        Check(n, (5, 9, 13), (mean, 0.9, 0.8), (half_width, 0.1, 0.1), ((1, 1), (5, 5), (9, 9)), 40)
+        for n in (200, 250)
+    ]
+
+
+def test_a_leader_at_plus_minus_0_08_is_settled_for_95_but_not_for_99_percent():
+    """The quick study's case (issue 24): its leader stays at +-0.05-0.08 after the bandwidth
+    re-selection; against a 5 % gap that is settled, against a 1 % gap it is not."""
+    quick = StopConfig(floor=200, every=50, target=0.95)
+    assert decide(quick, leader_checks(0.97, 0.08), 250, 400).stop
+    fixed = StopConfig(floor=200, every=50, target=0.95, max_half_width=0.03)
+    d = decide(fixed, leader_checks(0.97, 0.08), 250, 400)
+    assert not d.stop and d.waiting[0] == "a settled leader: half-width 0.080 > 0.03"
+    paper = StopConfig(floor=200, every=50)
+    d = decide(paper, leader_checks(0.995, 0.08), 250, 400)
+    assert not d.stop and d.waiting[0] == "a settled leader: half-width 0.080 > 0.03"
+    assert decide(paper, leader_checks(0.995, 0.03), 250, 400).stop
+
+
+def test_a_settled_half_width_out_of_range_names_the_field():
+    for bad in (0, 1.5):
+        with pytest.raises(
+            ConfigError,
+            match=rf"^learn\.stop\.max_half_width must be in \(0, 1\] or null, got {float(bad)}$",
+        ):
+            from_dict(StopConfig, {"max_half_width": bad}, "learn.stop")
+    assert from_dict(StopConfig, {"max_half_width": None}, "learn.stop") == StopConfig()
+    assert from_dict(StopConfig, {"max_half_width": 0.05}, "learn.stop").max_half_width == 0.05
 
 
 def test_the_decision_after_a_stop_stays_a_stop_until_the_next_check():

@@ -12,7 +12,13 @@ learning at the first *check* at which all of these hold:
    ``target`` (estimate + half-width >= target, the race's own test for a confirmation run)
    and its estimate is within ``slack`` of it;
 3. **a settled leader**: its half-width is at most ``max_half_width``, so the estimate rests
-   on its neighbourhood's outcomes, not on a handful;
+   on its neighbourhood's outcomes, not on a handful. By default (``null``) the threshold
+   scales with the gap the certification has to resolve: ``HALF_WIDTHS_PER_GAP`` x
+   (1 - ``target``), 0.03 at the paper's 99 % (the value the rule was measured with), 0.15
+   at the quick study's 95 %. A leader known to +-0.03 is as settled against a 1 % gap as
+   one known to +-0.15 against a 5 % gap; a fixed 0.03 asks the 95 % race's leader for an
+   interval the learner's 400 iterations do not give (issue 24). The race still decides
+   what is certified: the threshold only says where learning ends;
 4. **unchanged**: the ``top`` best separated candidates match those of each of the previous
    ``window - 1`` checks, up to ``drift`` grid steps per axis (the top may alternate
    between equally good neighbours: they are one candidate to the race, whose separation is
@@ -49,6 +55,19 @@ from pih_drake.params import ParameterError
 #: The rule kinds: the paper's fixed budget, or the stable-top rule of the module docstring.
 STOP_KINDS = ("iterations", "stable")
 
+#: The settled leader's half-width, in units of the gap 1 - target the race resolves (the
+#: default ``max_half_width``): 3 gives the 0.03 the rule was designed and measured with at
+#: the paper's 99 % target (BENCHMARKS.md, "Stopping").
+HALF_WIDTHS_PER_GAP = 3.0
+
+
+def scaled_half_width(target: float) -> float:
+    """The default settled-leader half-width at ``target``: ``HALF_WIDTHS_PER_GAP`` x (1 - target).
+
+    Rounded to 12 digits so that the paper's 0.99 gives exactly 0.03 (not 0.030000000000000027).
+    """
+    return round(HALF_WIDTHS_PER_GAP * (1.0 - target), 12)
+
 
 @dataclass(frozen=True)
 class StopConfig:
@@ -64,7 +83,9 @@ class StopConfig:
         top: how many of the best separated candidates must stay unchanged.
         drift: grid steps per axis a top candidate may move and still count as unchanged.
         target: success rate the leader's upper bound must reach (the race's target).
-        max_half_width: widest interval of the leader that counts as settled.
+        max_half_width: widest interval of the leader that counts as settled (``None``:
+            scaled with the target, :func:`scaled_half_width`; :attr:`settled_half_width`
+            is the value in force).
         slack: the leader's estimate must be at least ``target - slack`` (a leader whose
             upper bound reaches the target only through its interval is a near miss, e.g. a
             broad 0.95 plateau that the top of many noisy estimates puts at 0.97).
@@ -79,13 +100,20 @@ class StopConfig:
     top: Annotated[int, between(1, 100)] = 3
     drift: Annotated[int, between(0, 100)] = 2
     target: Annotated[float, between(0.5, 0.9999)] = 0.99
-    max_half_width: Annotated[float, between(0, 1, lo_open=True)] = 0.03
+    max_half_width: Annotated[float | None, between(0, 1, lo_open=True, null=True)] = None
     slack: Annotated[float, between(0, 0.5)] = 0.01
     candidates: Annotated[int, between(1, 1000)] = 10
 
     def __post_init__(self) -> None:
         if self.kind not in STOP_KINDS:  # the schema layer says it first; this is for code
             raise ParameterError(f"stop.kind must be one of {STOP_KINDS}, got {self.kind!r}")
+
+    @property
+    def settled_half_width(self) -> float:
+        """The leader's half-width threshold in force (``max_half_width``, or scaled)."""
+        if self.max_half_width is not None:
+            return self.max_half_width
+        return scaled_half_width(self.target)
 
 
 @dataclass(frozen=True)
@@ -237,9 +265,9 @@ def unmet(config: StopConfig, checks: Sequence[Check], n: int) -> list[str]:
             f"a leader estimated at >= {config.target - config.slack:g}: the best is at"
             f" {last.mean[0]:.3f}"
         )
-    if last.half_width[0] > config.max_half_width:
+    if last.half_width[0] > config.settled_half_width:
         out.append(
-            f"a settled leader: half-width {last.half_width[0]:.3f} > {config.max_half_width:g}"
+            f"a settled leader: half-width {last.half_width[0]:.3f} > {config.settled_half_width:g}"
         )
     agree = stable_checks(config, checks)
     if agree < config.window:

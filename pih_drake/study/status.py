@@ -31,7 +31,7 @@ def status_lines(run: RunDir, cfg: StudyConfig) -> list[str]:
         f"stopping rule: learn.stop.kind {stop.kind}"
         + (
             f" (floor {stop.floor}, a check every {stop.every}, top {stop.top} over"
-            f" {stop.window} checks, leader half-width <= {stop.max_half_width:g},"
+            f" {stop.window} checks, leader half-width <= {stop.settled_half_width:g},"
             f" target {stop.target:g})"
             if stop.kind != "iterations"
             else ""
