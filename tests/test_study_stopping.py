@@ -86,6 +86,22 @@ def test_study_config_ties_the_rule_to_the_race(tmp_path):
         load_study("quick", {"learn.stop.floor": -1})
 
 
+def test_the_settled_half_width_follows_the_study_s_race_target():
+    """Issue 24: the quick study's 95 % race settles at +-0.15, the paper's 99 % at +-0.03."""
+    from pih_drake.config import ConfigError
+    from pih_drake.study.config import load_study
+
+    assert load_study("quick").learn.stop.settled_half_width == 0.15
+    assert load_study("paper").learn.stop.settled_half_width == 0.03
+    assert load_study("quick", {"resample.target": 0.99}).learn.stop.settled_half_width == 0.03
+    fixed = load_study("quick", {"learn.stop.max_half_width": 0.03}).learn.stop
+    assert fixed.settled_half_width == 0.03
+    with pytest.raises(
+        ConfigError, match=r"learn\.stop\.max_half_width must be in \(0, 1\] or null, got 2"
+    ):
+        load_study("quick", {"learn.stop.max_half_width": 2})
+
+
 def _partial_run(tmp_path: Path, batches: int, **change) -> Path:
     """A learn run of the small study killed after ``batches`` batches (never finished)."""
     from pih_drake.study.config import load_study, resolve
