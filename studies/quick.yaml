@@ -1,5 +1,6 @@
 # A first-contact study that ends with a certified parameter set: 1.3 min on the idle 2-core
-# machine (BENCHMARKS.md, "Studies"; a loaded machine roughly doubles it).
+# machine with the fixed 400 iterations, about 1.0-1.1 min (estimated) with the stopping rule
+# (BENCHMARKS.md, "Studies" and "The learning stopping rule"; a loaded machine doubles it or more).
 #   python -m pih_drake.study learn --config quick        (or --config studies/quick.yaml)
 # Why these numbers (measured: BENCHMARKS.md, "Studies"):
 # - grid: the phi = 0 slice of the paper's grid at the paper's spacing, 35 x 23 = 805 points.
@@ -19,9 +20,12 @@
 # - learn.stop: the default rule (docs/study.md, "When learning stops") with a floor of 200
 #   and a check every 50, scaled to this 805-point grid and 400-iteration cap (the default
 #   floor of 600 would never be reached): learning ends once the top 3 candidates agree over
-#   two checks and the leader is within reach of 95 % and settled. Measured (Drake, seed 0):
-#   it does not end before the 400 here, the leader's half-width staying at 0.05 > 0.03 after
-#   the bandwidth re-selection at 200, so the run is the fixed budget's, outcome for outcome.
+#   two checks and the leader is within reach of 95 % and settled, its half-width at most
+#   3 x (1 - 0.95) = 0.15 (the default max_half_width, scaled with the target; a fixed 0.03
+#   kept this study at its 400 cap, the leader staying at +-0.05-0.08 after the bandwidth
+#   re-selection at 200). Measured (Drake, seed 0, BENCHMARKS.md): learning stops at the
+#   check at 300 (304 told), the race certifies x = -0.59 mm, theta = 28.6 deg at 82/82 as
+#   the fixed budget did; 426 simulations in all instead of 522.
 name: quick
 iterations: 400
 grid:
