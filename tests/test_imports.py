@@ -142,3 +142,13 @@ def test_each_module_imports_on_its_own(name):
         for k in [k for k in sys.modules if k.split(".")[0] == "pih_drake"]:
             del sys.modules[k]
         sys.modules.update(saved)
+
+
+@pytest.mark.drake
+def test_the_cell_package_lends_exactly_the_diagrams_names():
+    import pih_drake.cell as cell
+    from pih_drake.cell import diagram
+
+    assert all(getattr(cell, n) is getattr(diagram, n) for n in cell.DIAGRAM_NAMES)
+    with pytest.raises(AttributeError, match="no attribute 'not_a_name'"):
+        _ = cell.not_a_name

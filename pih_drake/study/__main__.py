@@ -350,7 +350,7 @@ def _keep_meta(run) -> dict[str, bytes]:
 
 
 def _restore_meta(run, kept: dict[str, bytes]) -> None:
-    from pih_drake.study.rundir import atomic_write_bytes
+    from pih_drake.files import atomic_write_bytes
 
     for name, data in kept.items():
         atomic_write_bytes(run.file(name), data)
