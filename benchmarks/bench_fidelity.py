@@ -426,25 +426,56 @@ def timing_sample(pairs: list[dict], n: int) -> list[dict]:
 # -- convergence ---------------------------------------------------------------------------
 #: Margin 0 on both contact geometries (scenario overrides).
 MARGIN_0 = {"contact.pipe.margin_m": 0.0, "contact.fitting.margin_m": 0.0}
-#: The convergence configurations: today's simulator settings (the speed rules kept: the
-#: start clearance, 0.5 mm, stays >= a zero margin) with one numerical setting changed each.
+#: The contact of the first pih_drake releases: 0.1 mm margins at the 2 ms step.
+MARGIN_01_2MS = {
+    "sim": {"time_step_s": 0.002},
+    "scenario": {"contact.pipe.margin_m": 1e-4, "contact.fitting.margin_m": 1e-4},
+}
+#: The paper's perturbation (each axis truncated at one sigma): the bound every convergence
+#: config names, so that the rows do not move when the default perturbation does.
+PAPER_BOUND_MM = 0.35
+#: The convergence configurations, each naming its step, margins and perturbation (the speed
+#: rules of the sim settings kept: the start clearance, 0.5 mm, stays >= every margin here).
 CONVERGENCE = {
-    "default": {"sim": {}, "scenario": {}},
-    "m0_1ms": {"sim": {"time_step_s": 0.001}, "scenario": dict(MARGIN_0)},
-    "m0_05ms": {"sim": {"time_step_s": 0.0005}, "scenario": dict(MARGIN_0)},
+    "m0_1ms": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": dict(MARGIN_0),
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
+    "m0_05ms": {
+        "sim": {"time_step_s": 0.0005},
+        "scenario": dict(MARGIN_0),
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
     "m0_1ms_res05": {
         "sim": {"time_step_s": 0.001},
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
+    # the contact of the first releases (0.1 mm margins, 2 ms): the default being replaced
+    "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
+    # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
+    "m002_2ms": {
+        "sim": {"time_step_s": 0.002},
+        "scenario": {"contact.pipe.margin_m": 2e-5, "contact.fitting.margin_m": 2e-5},
+        "perturbation_max_mm": PAPER_BOUND_MM,
     },
 }
 #: The chosen reference: margin 0 at 1 ms with the 1 mm resolution hint, the coarse end of both
 #: convergence rows (it is the reference only while both rows show it converged).
 CONVERGED_REFERENCE = "m0_1ms"
+#: The configuration the costs are measured against (the first releases' default).
+COST_BASE = "m01_2ms"
 #: The rows printed: (label, reference config, candidate config).
 CONVERGENCE_ROWS = (
     ("step: 1 ms vs 0.5 ms, margin 0", "m0_05ms", "m0_1ms"),
     ("mesh: resolution hint 1 mm vs 0.5 mm, margin 0, 1 ms", "m0_1ms_res05", "m0_1ms"),
-    ("default (today's) vs the reference (margin 0, 1 ms)", CONVERGED_REFERENCE, "default"),
+    (
+        "the first releases' contact (0.1 mm margins, 2 ms) vs the reference",
+        CONVERGED_REFERENCE,
+        "m01_2ms",
+    ),
+    ("candidate: 0.02 mm margins at 2 ms vs the reference", CONVERGED_REFERENCE, "m002_2ms"),
 )
 #: The strata of the success region (the chosen set, its neighbours and the region sample).
 SUCCESS_STRATA = ("chosen", "neighbour", "region")
@@ -559,14 +590,14 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
         for s, ts in t["by_stratum"].items():
             print(f"    {s:9s} {_tally_line(ts)}")
     for name in CONVERGENCE:
-        if name == "default" or not results.get(name):
+        if name == COST_BASE or not results.get(name):
             continue
-        c = cost_ratio(results[name], results.get("default", []))
+        c = cost_ratio(results[name], results.get(COST_BASE, []))
         out["cost_vs_default"][name] = c
         if c["n"]:
             cpu, wall = c["cpu_s"], c["wall_time_s"]
             print(
-                f"cost of {name} against the default, {c['n']} pairs of the same run: CPU "
+                f"cost of {name} against {COST_BASE}, {c['n']} pairs of the same run: CPU "
                 f"{cpu['a_mean']:.2f} s vs {cpu['b_mean']:.2f} s per episode = {cpu['ratio']:.2f}x; "
                 f"wall {wall['a_mean']:.2f} s vs {wall['b_mean']:.2f} s = {wall['ratio']:.2f}x"
             )
@@ -591,8 +622,9 @@ def convergence(pairs: list[dict], workers: int, names: list[str], report_only: 
             n: [done[(f, key(p))] for p in pairs if (f, key(p)) in done] for n, f in full.items()
         }
     else:
-        jobs = [(full[n], p) for p in pairs for n in names if n != "m0_1ms_res05"]
-        jobs += [(full[n], p) for p in pairs for n in names if n == "m0_1ms_res05"]
+        first = [n for n in names if n in ("m0_1ms", "m0_05ms", "m01_2ms")]
+        jobs = [(full[n], p) for p in pairs for n in first]
+        jobs += [(full[n], p) for n in names if n not in first for p in pairs]
         rows = run_jobs({f: CONVERGENCE[n] for n, f in full.items()}, jobs, log, workers)
         results = {n: [r for r in rows if r["config"] == f] for n, f in full.items()}
     print({n: len(v) for n, v in results.items()}, "episodes per config")
