@@ -208,6 +208,25 @@ def test_export_of_a_run_writes_the_robot_files_of_its_chosen_set(learn_run, tmp
     assert meta["run"] == str(run.resolve()) and meta["resampled_n"] == 20
 
 
+def test_export_of_a_run_arms_the_robot_at_the_runs_own_force_limit(tmp_path):
+    cfg = _study(tmp_path, iterations=60, simulator={"backend": "surrogate", "force_limit_N": 120})
+    run = tmp_path / "run"
+    assert main(["learn", "--config", str(cfg), "--out", str(run), *FAST]) == 0
+    assert main(["export", str(run), "--out", str(tmp_path / "export")]) == 0
+    data = json.loads((tmp_path / "export" / "insertion.json").read_text())
+    meta = yaml.safe_load((tmp_path / "export" / "params.yaml").read_text())
+    assert data["safety"]["force_limit_N"] == 120.0 == meta["force_limit_N"]
+    assert "global pih_force_limit = 120" in (tmp_path / "export" / "insertion.script").read_text()
+
+
+def test_export_to_an_unwritable_file_is_one_line_and_exit_2(capsys):
+    from pih_drake.robot.export import main as export_main
+
+    assert export_main(["--params", "-0.5", "20", "0", "--format", "json", "--out", "/proc/x"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: --out: cannot write /proc/x") and "Traceback" not in err
+
+
 def test_report_rebuild_gives_the_same_tables(learn_run):
     run = learn_run
     first = [(run / n).read_text() for n in ("candidates.csv", "resample.csv", "samples.csv")]

@@ -26,6 +26,7 @@ Pure Python: no pydrake, matplotlib or scipy import.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -45,7 +46,7 @@ from pih_drake.cell.kinematics import (
 )
 from pih_drake.cell.scenario import MODELS_DIR, Scenario, load_scenario
 from pih_drake.config import ConfigError, to_dict
-from pih_drake.files import atomic_write_files
+from pih_drake.files import atomic_write_files, atomic_write_text
 from pih_drake.params import ActionParams, ParameterError
 from pih_drake.robot.collision import export_collision_problem
 from pih_drake.robot.motion import (
@@ -487,21 +488,28 @@ def run(
     scenario: str | Path | None = None,
     folder: Path | None = None,
     info: dict | None = None,
+    force_limit_N: float | None = None,
 ) -> int:
     """Run the export command; one-line error on stderr and exit code 2 on bad input.
 
-    ``params``, ``scenario``, ``folder`` and ``info`` are the study command's (a run's chosen
-    set, its scenario, its folder, where it came from); by default they come from ``args``.
+    ``params``, ``scenario``, ``folder``, ``info`` and ``force_limit_N`` are the study
+    command's (a run's chosen set, its scenario, its folder, where it came from, and the
+    protective-stop limit its episodes were judged at); by default they come from ``args``
+    and models/default_sim.yaml.
     """
     try:
         params = params if params is not None else parse_params(args.params)
         sc = load_scenario(args.scenario or scenario)
         tm = load_motion(args.motion)
+        guard = load_force_guard()
+        if force_limit_N is not None:
+            # the robot stops where the study's episodes failed (study config force_limit_N)
+            guard = dataclasses.replace(guard, limit_N=float(force_limit_N))
         ex = build_export(params, sc, tm, rate_hz=args.rate, speed_scale=args.speed_scale,
                           air_offset_mm=args.air_offset_mm, program_ik=args.program_ik,
-                          retract=not args.no_retract)  # fmt: skip
+                          retract=not args.no_retract, force_guard=guard)  # fmt: skip
         # Refuse to write what the runner would refuse to run (robot/validate.py).
-        validate_export_data(to_json_data(ex), load_force_guard().limit_N)
+        validate_export_data(to_json_data(ex), guard.limit_N)
         # Refuse a path on which the arm, gripper or pipe hits the cell (robot/collision.py).
         clash, note = export_collision_problem(ex)
         if clash:
@@ -520,16 +528,21 @@ def run(
     print(fixture_note(ex), file=sys.stderr)
     if note:
         print(note, file=sys.stderr)
-    if args.format == "folder":
-        scenario_name = str(args.scenario or scenario or "models/default_scenario.yaml")
-        for f in write_folder(ex, out, {"scenario": scenario_name, **(info or {})}):
-            print(f, file=sys.stderr)
-        return 0
-    text = to_urscript(ex) if args.format == "urscript" else to_json(ex)
+    try:
+        if args.format == "folder":
+            scenario_name = str(args.scenario or scenario or "models/default_scenario.yaml")
+            for f in write_folder(ex, out, {"scenario": scenario_name, **(info or {})}):
+                print(f, file=sys.stderr)
+            return 0
+        text = to_urscript(ex) if args.format == "urscript" else to_json(ex)
+        if out is not None:
+            atomic_write_text(out, text)
+    except OSError as e:
+        print(f"error: --out: cannot write {out}: {e.strerror or e}", file=sys.stderr)
+        return 2
     if out is None:
         sys.stdout.write(text)
     else:
-        out.write_text(text)
         print(
             f"wrote {out} ({args.format}, {ex.kin.model}, {len(ex.times)} samples,"
             f" {ex.path.duration:.3f} s)",

@@ -32,6 +32,14 @@ def chosen_params(
     return s.grid.params(s.chosen["index"]), cfg.simulator.scenario, s.chosen
 
 
+def run_force_limit_N(run_dir: str | Path, accept_unverified: bool = False) -> float:
+    """The protective-stop limit a run's episodes were judged at (``simulator.force_limit_N``)."""
+    from pih_drake.study.rundir import RunDir
+
+    _, cfg = RunDir.open(run_dir, accept_unverified=accept_unverified)
+    return cfg.simulator.resolved_force_limit_N
+
+
 def export(args, run_dir: str | Path | None = None) -> int:
     """The study's ``export`` command: ``pih_drake.robot.export``'s options plus an optional RUN_DIR.
 
@@ -50,13 +58,20 @@ def export(args, run_dir: str | Path | None = None) -> int:
     params, run_scenario, chosen = chosen_params(
         run_dir, accept_unverified=getattr(args, "accept_unverified", False)
     )
+    limit_N = run_force_limit_N(run_dir, getattr(args, "accept_unverified", False))
     info = {
         "run": str(Path(run_dir).resolve()),
         "grid_index": chosen["index"],
         "resampled_success": chosen["mean"] if chosen["n"] else None,
         "resampled_ci": chosen["ci"] if chosen["n"] else None,
         "resampled_n": chosen["n"],
+        "force_limit_N": limit_N,
     }
     return exporter.run(
-        args, params=params, scenario=run_scenario, folder=RunDir(run_dir).file("export"), info=info
+        args,
+        params=params,
+        scenario=run_scenario,
+        folder=RunDir(run_dir).file("export"),
+        info=info,
+        force_limit_N=limit_N,
     )
