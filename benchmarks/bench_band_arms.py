@@ -3,69 +3,93 @@
 Three choices, two arms each, on a fixed sub-grid around the band of the paper map (phi = 0,
 x in [-3, 1] mm, theta in [10, 30] deg, the paper grid's points there), with the committed
 map's seeds (docs/runs/paper-map: study seed 0, stage ``naive``, ``episode_seed(0, "naive",
-index, rep)``), the same in every arm:
+index, rep)``), the same in every arm. Every arm names all its settings (step, both contact
+margins, force limit, perturbation bound), so its outcomes do not move with the defaults:
 
-- perturbation: ``paper`` (each axis truncated at one sigma, 0.35 mm: ``per_axis_sigma``) or
-  ``today`` (0.49 mm per axis: ``per_axis_mm``);
-- force stop: ``150N`` (the default protective stop) or ``none`` (a cap at 300 N, so that
-  nothing is forced through the edge);
-- contact: ``today`` (the default margins at the 2 ms step) or ``margin0`` (margin 0 at 1 ms,
-  the candidate new default).
+- perturbation: ``paper`` (each axis truncated at one sigma: 0.35 mm, the rule
+  ``per_axis_sigma``) or ``wide`` (each axis truncated at 0.49 mm: ``per_axis_mm``, the first
+  releases' reading), passed to the episode as its per-axis bound;
+- force stop: ``150N`` (the UR's default protective stop) or ``none`` (a cap at 300 N, so
+  that nothing is forced through the edge);
+- contact: ``m01_2ms`` (both margins 0.1 mm at the 2 ms step, the first releases' contact) or
+  ``m0_1ms`` (margin 0 at 1 ms, the candidate new default).
 
-Only the episodes the 150 N stop ended need running again without it: an episode whose
-logged peak (window-averaged) force stayed at or below 150 N never met the stop, so at a
-300 N cap it is the same episode; the others are re-simulated. Per arm the table gives the
-points at 20 of 20 (every repetition a success) and the success over the sub-grid.
+Only "points at N of N" (every repetition a success) is wanted, so the episodes run
+sequentially per point, repetition-major in rounds: in round r every point still open in an
+arm gets its repetition r, and a point closes at its first failure (it can no longer be at N
+of N). A no-stop arm takes the 150 N arm's episode of the same (point, seed) when its logged
+peak (window-averaged) force stayed at or below 150 N: the stop never fired, so at a 300 N cap
+it is the same episode; otherwise, and for a point still open after the 150 N arm's point
+closed, it is simulated with the cap. The success over the episodes run is printed for
+completeness; sequential closing stops every point at a failure, so it is not a success rate
+of the sub-grid.
 
-    python -m benchmarks.bench_band_arms                    # all 8 arms, 20 repetitions
-    python -m benchmarks.bench_band_arms --every 4 --reps 5 # a thinned trial
-    python -m benchmarks.bench_band_arms --report-only      # the table of what is logged
+    python -m benchmarks.bench_band_arms --estimate          # the cost, from the committed map
+    python -m benchmarks.bench_band_arms --every 2           # 56 points, 20 repetitions
+    python -m benchmarks.bench_band_arms                     # all 210 points
+    python -m benchmarks.bench_band_arms --every 4 --reps 5  # a thinned trial
+    python -m benchmarks.bench_band_arms --report-only       # the table of what is logged
 
-Resumable: episodes go to benchmarks/results/band_arms.jsonl, keyed by the arm's settings
-and the simulator's code (as in ``bench_fidelity``).
+Resumable and deterministic: episodes go to benchmarks/results/band_arms.jsonl, keyed by the
+arm's settings and the simulator's code (as in ``bench_fidelity``); a killed run, started
+again, takes every logged episode and so makes the same decisions.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import itertools
 import json
+import math
+import multiprocessing as mp
 import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from benchmarks import bench_fidelity as bf
+from pih_drake.files import atomic_write_text
 from pih_drake.params import ParameterGrid
-from pih_drake.sim.perturbation import SIGMA_MM, truncation_mm
 from pih_drake.study.seeds import episode_seed
 
 #: The sub-grid around the band (the paper grid's points inside these bounds).
 PHI_DEG = 0.0
 X_MM = (-3.0, 1.0)
 THETA_DEG = (10.0, 30.0)
-#: The committed map's study seed (docs/runs/paper-map/config.yaml).
+#: The committed map's study seed (docs/runs/paper-map/config.yaml) and its per-point counts.
 MAP_SEED = 0
-STOP_N = 150.0
-CAP_N = 300.0
-PERTURBATION = {
-    "paper": truncation_mm("per_axis_sigma", SIGMA_MM),
-    "today": truncation_mm("per_axis_mm", SIGMA_MM),
-}
-STOP = {"150N": STOP_N, "none": CAP_N}
+MAP_CSV = bf.HERE.parent / "docs" / "runs" / "paper-map" / "naive.csv"
+#: The arm of the committed map (its settings: wide perturbation, 0.1 mm margins, 2 ms, 150 N).
+MAP_ARM = ("wide", "150N", "m01_2ms")
+#: Per-axis perturbation bounds, mm. The paper (section 5.2): each offset is drawn from
+#: N(0, 0.35 mm), "if this value exceeds plus/minus one standard deviation a new draw is
+#: made ... This results in a maximum translation of +-0.49 mm". ``paper`` reads the bound as
+#: one sigma per axis (0.35 mm, 0.495 mm radially); ``wide`` reads +-0.49 mm per axis.
+PERTURBATION_MM = {"paper": 0.35, "wide": 0.49}
+#: The force stop of an arm: the protective stop, or a cap that only stops forcing through.
+STOP_N = {"150N": 150.0, "none": 300.0}
+#: The arm whose episodes the no-stop arm reuses (the stop it is compared with).
+WITH_STOP = "150N"
 CONTACT = {
-    "today": {"sim": {}, "scenario": {}},
-    "margin0": {"sim": {"time_step_s": 0.001}, "scenario": dict(bf.MARGIN_0)},
+    "m01_2ms": {k: bf.MARGIN_01_2MS[k] for k in ("sim", "scenario")},
+    "m0_1ms": {k: bf.CONVERGENCE["m0_1ms"][k] for k in ("sim", "scenario")},
 }
-ARMS = tuple(itertools.product(PERTURBATION, STOP, CONTACT))
+ARMS = tuple(itertools.product(PERTURBATION_MM, STOP_N, CONTACT))
+
+Arm = tuple[str, str, str]
 
 
 def arm_config(pert: str, stop: str, contact: str) -> dict:
-    """The bench_fidelity configuration of one arm."""
+    """The bench_fidelity configuration of one arm: its step, margins, force limit and bound."""
     c = CONTACT[contact]
     return {
-        "sim": {**c["sim"], "force_limit_N": STOP[stop]},
+        "sim": {**c["sim"], "force_limit_N": STOP_N[stop]},
         "scenario": dict(c["scenario"]),
-        "perturbation_max_mm": PERTURBATION[pert],
+        "perturbation_max_mm": PERTURBATION_MM[pert],
     }
 
 
@@ -88,122 +112,310 @@ def sub_grid(every: int = 1) -> list[tuple[int, np.ndarray]]:
     return out
 
 
-def jobs_of(points, reps: int) -> list[dict]:
-    """The (parameters, seed) pairs: every point x repetition, the map's seeds."""
-    return [
-        dict(
-            stratum=f"p{i}",
-            x_mm=float(p[0]),
-            theta_deg=float(p[1]),
-            phi_deg=float(p[2]),
-            y_mm=10.0,
-            seed=episode_seed(MAP_SEED, "naive", i, rep),
-        )
-        for i, p in points
-        for rep in range(reps)
-    ]
+def job(index: int, point: np.ndarray, rep: int) -> dict:
+    """The (parameters, seed) pair of repetition ``rep`` at a grid point: the map's seed."""
+    return dict(
+        stratum=f"p{index}",
+        x_mm=float(point[0]),
+        theta_deg=float(point[1]),
+        phi_deg=float(point[2]),
+        y_mm=10.0,
+        seed=episode_seed(MAP_SEED, "naive", index, rep),
+    )
 
 
-def needs_rerun(row: dict) -> bool:
-    """Whether an episode of the 150 N arm can change without the stop (its force passed it)."""
-    return not row["success"] and row["peak_force_N"] > STOP_N
+# -- the sequential bookkeeping (pure) ----------------------------------------------------
+def with_stop(arm: Arm) -> Arm:
+    """The arm with the 150 N stop and the same perturbation and contact."""
+    return (arm[0], WITH_STOP, arm[2])
 
 
-def table(results: dict[tuple, list[dict]], reps: int) -> list[dict]:
-    """Per arm: points at ``reps`` of ``reps``, success over the sub-grid."""
+def reusable(row: dict) -> bool:
+    """Whether an episode of the 150 N arm is also the no-stop arm's: its stop never fired."""
+    return row["peak_force_N"] <= STOP_N[WITH_STOP]
+
+
+def is_open(rows: list[dict], reps: int) -> bool:
+    """A point still to run: fewer than ``reps`` repetitions, all successes."""
+    return len(rows) < reps and all(r["success"] for r in rows)
+
+
+@dataclass
+class Ledger:
+    """Per arm and point, its repetitions in order; per arm, the episodes simulated for it.
+
+    ``rows[arm][index][rep]`` is the episode of repetition ``rep`` (a no-stop arm's may be
+    the 150 N arm's own row, reused); ``simulated[arm]`` counts only the arm's own episodes.
+    """
+
+    points: list[tuple[int, np.ndarray]]
+    reps: int
+    arms: tuple[Arm, ...] = ARMS
+    rows: dict[Arm, dict[int, list[dict]]] = field(default_factory=dict)
+    simulated: dict[Arm, list[dict]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for arm in self.arms:
+            if arm[1] != WITH_STOP and with_stop(arm) not in self.arms:
+                raise ValueError(f"arm {'/'.join(arm)} needs its 150 N arm")
+            self.rows.setdefault(arm, {i: [] for i, _ in self.points})
+            self.simulated.setdefault(arm, [])
+
+    def open_points(self, arm: Arm) -> list[int]:
+        return [i for i, _ in self.points if is_open(self.rows[arm][i], self.reps)]
+
+    def add(self, arm: Arm, index: int, row: dict | None, simulated: bool) -> None:
+        """Append a repetition (None: not in the log, in a report of what is logged)."""
+        if row is not None:
+            self.rows[arm][index].append(row)
+            if simulated:
+                self.simulated[arm].append(row)
+
+
+def first_phase(ledger: Ledger) -> list[tuple[Arm, int]]:
+    """The (arm, point) pairs to simulate first in a round, each at its next repetition.
+
+    Every open point of a 150 N arm, and every open point of a no-stop arm that its 150 N
+    arm can no longer serve (that point closed there before this repetition).
+    """
     out = []
-    for arm, rows in results.items():
-        by: dict[str, list[bool]] = {}
-        for r in rows:
-            by.setdefault(r["stratum"], []).append(bool(r["success"]))
-        full = [v for v in by.values() if len(v) == reps]
+    for arm in ledger.arms:
+        for i in ledger.open_points(arm):
+            if arm[1] == WITH_STOP:
+                out.append((arm, i))
+            else:
+                base = ledger.rows[with_stop(arm)][i]
+                rep = len(ledger.rows[arm][i])
+                if len(base) <= rep and not is_open(base, ledger.reps):
+                    out.append((arm, i))
+    return out
+
+
+def second_phase(ledger: Ledger) -> tuple[list[tuple[Arm, int]], list[tuple[Arm, int]]]:
+    """After the first phase: the no-stop arms' open points that reuse the 150 N episode of
+    the same repetition, and those that re-simulate it with the cap (its stop fired).
+
+    A point whose 150 N row of that repetition is missing (not logged yet) is in neither.
+    """
+    reuse, rerun = [], []
+    for arm in ledger.arms:
+        if arm[1] == WITH_STOP:
+            continue
+        for i in ledger.open_points(arm):
+            base = ledger.rows[with_stop(arm)][i]
+            rep = len(ledger.rows[arm][i])
+            if len(base) > rep:
+                (reuse if reusable(base[rep]) else rerun).append((arm, i))
+    return reuse, rerun
+
+
+Simulate = Callable[[list[tuple[Arm, dict]]], list[dict | None]]
+
+
+def run_rounds(
+    points: list[tuple[int, np.ndarray]],
+    reps: int,
+    simulate: Simulate,
+    on_round: Callable[[int, Ledger], None] | None = None,
+    arms: tuple[Arm, ...] = ARMS,
+) -> Ledger:
+    """All arms sequentially per point, repetition-major, in at most ``reps`` rounds.
+
+    Args:
+        points: the sub-grid, (grid index, (x, theta, phi)).
+        reps: the repetitions a point needs to be at ``reps`` of ``reps``.
+        simulate: episodes of (arm, pair) jobs, in order (None: not available, in a report).
+        on_round: called after each round with its number and the ledger.
+        arms: the arms (each no-stop arm with its 150 N arm).
+    """
+    ledger = Ledger(points, reps, arms)
+    where = dict(points)
+
+    def run(pairs: list[tuple[Arm, int]]) -> None:
+        jobs = [(arm, job(i, where[i], len(ledger.rows[arm][i]))) for arm, i in pairs]
+        for (arm, i), row in zip(pairs, simulate(jobs)):
+            ledger.add(arm, i, row, simulated=True)
+
+    for r in range(reps):
+        if not any(ledger.open_points(arm) for arm in arms):
+            break
+        run(first_phase(ledger))
+        reuse, rerun = second_phase(ledger)
+        for arm, i in reuse:
+            ledger.add(arm, i, ledger.rows[with_stop(arm)][i][len(ledger.rows[arm][i])], False)
+        run(rerun)
+        if on_round:
+            on_round(r, ledger)
+    return ledger
+
+
+def table(ledger: Ledger) -> list[dict]:
+    """Per arm: points at reps of reps, points still open, success and cost of the episodes."""
+    out = []
+    for arm in ledger.arms:
+        per_point = ledger.rows[arm].values()
+        rows = [r for v in per_point for r in v]
+        own = ledger.simulated[arm]
         out.append(
             {
                 "perturbation": arm[0],
                 "stop": arm[1],
                 "contact": arm[2],
-                "points": len(full),
-                "points_all_success": sum(all(v) for v in full),
-                "episodes": len(rows),
-                "success": float(np.mean([r["success"] for r in rows])) if rows else float("nan"),
+                "points": len(ledger.points),
+                "points_all_success": sum(
+                    len(v) == ledger.reps and all(r["success"] for r in v) for v in per_point
+                ),
+                "points_open": len(ledger.open_points(arm)),
+                "episodes_run": len(rows),
+                "success_of_episodes_run": (
+                    float(np.mean([r["success"] for r in rows])) if rows else float("nan")
+                ),
+                "episodes_simulated": len(own),
+                "cpu_s_per_episode": (
+                    float(np.mean([r["cpu_s"] for r in own])) if own else float("nan")
+                ),
             }
         )
     return out
 
 
-def print_table(rows: list[dict], reps: int) -> None:
-    print(
-        f"| perturbation | force stop | contact | points at {reps} of {reps} | success | episodes |"
-    )
-    print("| --- | --- | --- | --- | --- | --- |")
+def markdown_table(rows: list[dict], reps: int, command: str) -> str:
+    """The table as markdown, with the command that printed it."""
+    lines = [
+        f"`{command}`",
+        "",
+        f"| perturbation | force stop | contact | points at {reps} of {reps} | still open |"
+        " success of the episodes run (sequential) | episodes simulated | CPU s per episode |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for t in rows:
-        print(
-            f"| {t['perturbation']} | {t['stop']} | {t['contact']} | {t['points_all_success']} of"
-            f" {t['points']} | {t['success']:.3f} | {t['episodes']} |"
+        lines.append(
+            f"| {t['perturbation']} | {t['stop']} | {t['contact']} | {t['points_all_success']}"
+            f" of {t['points']} | {t['points_open']} | {t['success_of_episodes_run']:.3f} of"
+            f" {t['episodes_run']} | {t['episodes_simulated']} | {t['cpu_s_per_episode']:.2f} |"
         )
+    return "\n".join(lines)
+
+
+# -- the cost estimate from the committed map ---------------------------------------------
+def expected_sequential_episodes(k: int, n: int, reps: int) -> float:
+    """Expected episodes of a point closed at its first failure, at most ``reps``.
+
+    The point had ``k`` successes in ``n`` episodes; its repetitions are taken as a random
+    order of them (exchangeable), so repetition t is run when the first t are all successes:
+    E = sum over t < reps of C(k, t) / C(n, t) (reps <= n). With reps = n this is
+    (n + 1) / (n - k + 1) for k < n, and n for k = n.
+    """
+    if not 0 <= k <= n or not 1 <= reps <= n:
+        raise ValueError(f"need 0 <= k <= n and 1 <= reps <= n, got k={k}, n={n}, reps={reps}")
+    return float(sum(math.comb(k, t) / math.comb(n, t) for t in range(reps)))
+
+
+def map_estimate(points: list[tuple[int, np.ndarray]], reps: int, path: Path = MAP_CSV) -> dict:
+    """The map arm's expected episodes on ``points`` with sequential closing (its k of n)."""
+    want = {i for i, _ in points}
+    counts = [
+        (int(r["successes"]), int(r["n"]))
+        for r in csv.DictReader(path.open())
+        if int(r["index"]) in want
+    ]
+    return {
+        "points": len(counts),
+        "points_all_success": sum(k == n for k, n in counts),
+        "episodes": sum(expected_sequential_episodes(k, n, min(reps, n)) for k, n in counts),
+        "episodes_without_closing": sum(min(reps, n) for _, n in counts),
+    }
+
+
+# -- the runs -----------------------------------------------------------------------------
+class LoggedPool:
+    """The arms' episodes on one pool of workers, each appended to the JSONL log when done.
+
+    The pool is started at the first episode not in the log, and kept for every round.
+    """
+
+    def __init__(self, confs: dict, names: dict, log: Path, workers: int, run: bool):
+        self.confs, self.names, self.log, self.workers, self.run = confs, names, log, workers, run
+        self.done = bf.read_log(log)
+        self.pool: ProcessPoolExecutor | None = None
+
+    def __call__(self, jobs: list[tuple[Arm, dict]]) -> list[dict | None]:
+        keys = [(self.names[arm], bf.key(j)) for arm, j in jobs]
+        todo = [(k, j) for k, (_, j) in zip(keys, jobs) if k not in self.done]
+        if todo and self.run:
+            if self.pool is None:
+                ctx = mp.get_context("spawn")
+                self.pool = ProcessPoolExecutor(self.workers, ctx, bf._init, (self.confs,))
+            self.log.parent.mkdir(parents=True, exist_ok=True)
+            with self.log.open("a") as f:
+                futs = [self.pool.submit(bf._episode, k[0], j) for k, j in todo]
+                for fu in as_completed(futs):
+                    d = fu.result()
+                    f.write(json.dumps(d) + "\n")
+                    f.flush()
+                    self.done[(d["config"], bf.key(d))] = d
+        return [self.done.get(k) for k in keys]
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def _round_line(r: int, ledger: Ledger) -> None:
+    opened = {"/".join(a): len(ledger.open_points(a)) for a in ledger.arms}
+    print(f"after round {r + 1}: open points per arm {opened}", flush=True)
+
+
+def _bad(msg: str) -> int:
+    print(f"bench_band_arms: {msg}", file=sys.stderr)
+    return 2
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reps", type=int, default=20)
+    ap.add_argument("--reps", type=int, default=20, help="repetitions per point (1-20)")
     ap.add_argument("--every", type=int, default=1, help="thin the sub-grid (a trial)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--report-only", action="store_true")
-    ap.add_argument("--json", help="write the table here")
+    ap.add_argument("--report-only", action="store_true", help="the table of what is logged")
+    ap.add_argument("--estimate", action="store_true", help="the map arm's cost, then stop")
+    ap.add_argument("--json", type=Path, help="write the table here")
     a = ap.parse_args(argv)
-    if a.reps < 1 or a.every < 1:
-        raise SystemExit("--reps and --every must be >= 1")
-    pairs = jobs_of(sub_grid(a.every), a.reps)
+    # the map has 20 seeds a point; more repetitions would need seeds it does not estimate
+    if not 1 <= a.reps <= 20:
+        return _bad(f"--reps must be in [1, 20], got {a.reps}")
+    if a.every < 1:
+        return _bad(f"--every must be >= 1, got {a.every}")
+    if a.workers < 1:
+        return _bad(f"--workers must be >= 1, got {a.workers}")
+    points = sub_grid(a.every)
+    est = map_estimate(points, a.reps)
+    print(
+        f"{len(points)} points x {a.reps} repetitions x {len(ARMS)} arms; the map's arm "
+        f"{'/'.join(MAP_ARM)} (docs/runs/paper-map) has {est['points_all_success']} points at "
+        f"20 of 20 there and would cost {est['episodes']:.0f} episodes closed at the first "
+        f"failure (of {est['episodes_without_closing']})",
+        flush=True,
+    )
+    if a.estimate:
+        return 0
     tag = bf.code_hash()
     confs = {arm: arm_config(*arm) for arm in ARMS}
     names = {arm: "-".join(arm) + "-" + bf.conf_hash(dict(c, code=tag)) for arm, c in confs.items()}
     log = bf.RESULTS / "band_arms.jsonl"
-    print(f"{len(pairs)} pairs per arm ({len(pairs) // a.reps} points x {a.reps}), log {log.name}")
-    with_stop = [arm for arm in ARMS if arm[1] == "150N"]
-    done = bf.read_log(log)
-    if not a.report_only:  # first the arms with the stop, then the re-runs without it
-        jobs = [(names[arm], p) for p in pairs for arm in with_stop]
-        done.update(
-            {
-                (r["config"], bf.key(r)): r
-                for r in bf.run_jobs(_named(confs, names), jobs, log, a.workers)
-            }
-        )
-    results = {}
-    for arm in ARMS:
-        stopped = (arm[0], "150N", arm[2])
-        rows = []
-        for p in pairs:
-            base = done.get((names[stopped], bf.key(p)))
-            if base is None:
-                continue
-            if arm[1] == "150N" or not needs_rerun(base):
-                rows.append(base)
-            elif (names[arm], bf.key(p)) in done:
-                rows.append(done[(names[arm], bf.key(p))])
-        results[arm] = rows
-    if not a.report_only:
-        jobs = [
-            (names[arm], p)
-            for arm in ARMS
-            if arm[1] == "none"
-            for p in pairs
-            if (names[(arm[0], "150N", arm[2])], bf.key(p)) in done
-            and needs_rerun(done[(names[(arm[0], "150N", arm[2])], bf.key(p))])
-        ]
-        print(f"{len(jobs)} episodes the 150 N stop ended, re-run without it")
-        bf.run_jobs(_named(confs, names), jobs, log, a.workers)
-        return main([*(argv or sys.argv[1:]), "--report-only"])
-    rows = table(results, a.reps)
-    print_table(rows, a.reps)
+    print(f"log {log.name}", flush=True)
+    sim = LoggedPool(
+        {names[arm]: c for arm, c in confs.items()}, names, log, a.workers, not a.report_only
+    )
+    try:
+        ledger = run_rounds(points, a.reps, sim, None if a.report_only else _round_line)
+    finally:
+        sim.close()
+    rows = table(ledger)
+    command = f"python -m benchmarks.bench_band_arms --every {a.every} --reps {a.reps}"
+    print(markdown_table(rows, a.reps, command))
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        atomic_write_text(a.json, json.dumps(rows, indent=1))
     return 0
-
-
-def _named(confs: dict, names: dict) -> dict:
-    return {names[arm]: c for arm, c in confs.items()}
 
 
 if __name__ == "__main__":

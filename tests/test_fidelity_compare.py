@@ -3,7 +3,6 @@
 from collections import Counter
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from benchmarks import bench_fidelity as bf
@@ -66,28 +65,3 @@ def test_convergence_rows_are_printed_from_the_results(capsys):
     text = capsys.readouterr().out
     assert "3/6 = 0.500" in text and "lost 1, gained 2 (net -1)" in text
     assert "no pairs run by both yet" in text  # the mesh row has no results
-
-
-def test_band_arms_rerun_only_what_the_stop_ended_and_count_full_points():
-    from benchmarks import bench_band_arms as ba
-
-    assert ba.needs_rerun({"success": False, "peak_force_N": 151.0})
-    assert not ba.needs_rerun({"success": False, "peak_force_N": 150.0})  # the stop never fired
-    assert not ba.needs_rerun({"success": True, "peak_force_N": 149.0})
-    assert len(ba.ARMS) == 8 and ba.arm_config("paper", "none", "margin0")["sim"] == {
-        "time_step_s": 0.001,
-        "force_limit_N": 300.0,
-    }
-    assert ba.arm_config("paper", "150N", "today")["perturbation_max_mm"] == pytest.approx(0.35)
-    rows = [{"stratum": "p1", "success": True}] * 2 + [
-        {"stratum": "p2", "success": True},
-        {"stratum": "p2", "success": False},
-        {"stratum": "p3", "success": True},  # only 1 of 2 repetitions: not counted as a point
-    ]
-    (t,) = ba.table({("paper", "150N", "today"): rows}, reps=2)
-    assert (t["points"], t["points_all_success"], t["episodes"]) == (2, 1, 5)
-    assert t["success"] == pytest.approx(0.8)
-    # the sub-grid: phi = 0, x in [-3, 1] mm, theta in [10, 30] deg of the paper grid
-    pts = np.array([p for _, p in ba.sub_grid()])
-    assert len(pts) == 14 * 15 and set(pts[:, 2]) == {0.0}
-    assert pts[:, 0].min() >= -3 and pts[:, 0].max() <= 1 and pts[:, 1].min() >= 10

@@ -1,0 +1,232 @@
+"""The 2 x 2 x 2 band benchmark's sequential bookkeeping and reuse rule, on hand-made rows.
+
+The episodes here are rows written by hand (success, peak force), served by (arm, grid index,
+repetition); one test runs two real arms on one point in Drake.
+"""
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks import bench_band_arms as ba
+from benchmarks import bench_fidelity as bf
+from pih_drake.study.seeds import episode_seed
+
+PAPER_M01 = ("paper", "150N", "m01_2ms")
+PAPER_M01_CAP = ("paper", "none", "m01_2ms")
+ONE_CONTACT = (PAPER_M01, PAPER_M01_CAP)
+
+
+def _served(outcomes: dict):
+    """A simulate of hand-made rows: ``outcomes[(arm, index, rep)] = (success, peak_N)``.
+
+    Returns it and the list of (arm, index, rep, seed) it was asked for, in order.
+    """
+    asked = []
+
+    def simulate(jobs):
+        out = []
+        for arm, j in jobs:
+            i = int(j["stratum"][1:])
+            rep = next(r for r in range(20) if episode_seed(0, "naive", i, r) == j["seed"])
+            asked.append((arm, i, rep, j["seed"]))
+            if (arm, i, rep) not in outcomes:
+                out.append(None)
+                continue
+            ok, peak = outcomes[(arm, i, rep)]
+            out.append(dict(j, config="/".join(arm), success=ok, peak_force_N=peak, cpu_s=1.0))
+        return out
+
+    return simulate, asked
+
+
+def _points(n: int = 2):
+    return ba.sub_grid()[:n]
+
+
+def test_arms_name_step_margins_force_limit_and_perturbation_bound():
+    assert len(ba.ARMS) == 8
+    assert {a[0] for a in ba.ARMS} == {"paper", "wide"}
+    assert {a[2] for a in ba.ARMS} == {"m01_2ms", "m0_1ms"}
+    c = ba.arm_config("paper", "none", "m0_1ms")
+    assert c == {
+        "sim": {"time_step_s": 0.001, "force_limit_N": 300.0},
+        "scenario": {"contact.pipe.margin_m": 0.0, "contact.fitting.margin_m": 0.0},
+        "perturbation_max_mm": 0.35,
+    }
+    c = ba.arm_config("wide", "150N", "m01_2ms")
+    assert c == {
+        "sim": {"time_step_s": 0.002, "force_limit_N": 150.0},
+        "scenario": {"contact.pipe.margin_m": 1e-4, "contact.fitting.margin_m": 1e-4},
+        "perturbation_max_mm": 0.49,
+    }
+
+
+def test_reuse_only_an_episode_whose_peak_force_stayed_at_the_stop_or_below():
+    assert ba.reusable({"success": False, "peak_force_N": 150.0})  # the stop never fired
+    assert ba.reusable({"success": True, "peak_force_N": 12.0})
+    assert not ba.reusable({"success": False, "peak_force_N": 150.5})
+    assert not ba.reusable({"success": True, "peak_force_N": 151.0})  # whatever the outcome
+
+
+def test_a_point_closes_at_its_first_failure_and_runs_no_more_repetitions():
+    (i, _), (j, _) = _points()
+    out = {(PAPER_M01, i, 0): (True, 10.0), (PAPER_M01, i, 1): (False, 40.0)}
+    out |= {(PAPER_M01, j, r): (True, 10.0) for r in range(3)}
+    simulate, asked = _served(out)
+    led = ba.run_rounds(_points(), 3, simulate, arms=(PAPER_M01,))
+    assert [(a[1], a[2]) for a in asked] == [(i, 0), (j, 0), (i, 1), (j, 1), (j, 2)]
+    assert len(led.rows[PAPER_M01][i]) == 2 and led.open_points(PAPER_M01) == []
+    (t,) = ba.table(led)
+    assert (t["points_all_success"], t["points_open"], t["episodes_simulated"]) == (1, 0, 5)
+    assert t["success_of_episodes_run"] == pytest.approx(4 / 5)
+
+
+def test_the_no_stop_arm_reuses_reruns_with_the_cap_and_runs_directly_after_the_stop_closed():
+    (i, _), (j, _) = _points()
+    out = {
+        (PAPER_M01, i, 0): (True, 60.0),  # reused by the cap arm
+        (PAPER_M01, i, 1): (False, 170.0),  # the stop fired: the cap arm re-simulates
+        (PAPER_M01_CAP, i, 1): (True, 230.0),  # ... and succeeds at the cap
+        (PAPER_M01_CAP, i, 2): (True, 20.0),  # the 150 N point closed: simulated directly
+        (PAPER_M01, j, 0): (False, 30.0),  # a failure the stop did not make: the same episode
+    }
+    simulate, asked = _served(out)
+    led = ba.run_rounds(_points(), 3, simulate, arms=ONE_CONTACT)
+    assert [(a[0], a[1], a[2]) for a in asked] == [
+        (PAPER_M01, i, 0),
+        (PAPER_M01, j, 0),
+        (PAPER_M01, i, 1),
+        (PAPER_M01_CAP, i, 1),
+        (PAPER_M01_CAP, i, 2),
+    ]
+    cap = led.rows[PAPER_M01_CAP]
+    assert cap[i][0] is led.rows[PAPER_M01][i][0]  # the very episode of the 150 N arm
+    assert [r["success"] for r in cap[i]] == [True] * 3 and cap[j] == led.rows[PAPER_M01][j]
+    stop, nostop = ba.table(led)
+    assert (stop["points_all_success"], nostop["points_all_success"]) == (0, 1)
+    assert (stop["episodes_simulated"], nostop["episodes_simulated"]) == (3, 2)
+    assert (stop["episodes_run"], nostop["episodes_run"]) == (3, 4)
+
+
+def test_every_arm_gets_the_maps_seeds():
+    (i, _), (j, _) = _points()
+    out = {(a, k, r): (True, 10.0) for a in ba.ARMS for k in (i, j) for r in range(2)}
+    out |= {(a, i, 0): (False, 200.0) for a in ba.ARMS}  # every stop fires: all simulated
+    simulate, asked = _served(out)
+    led = ba.run_rounds(_points(), 2, simulate)
+    for a in ba.ARMS:
+        seeds = {(k, r): s for arm, k, r, s in asked if arm == a}
+        assert seeds == {(k, r): episode_seed(0, "naive", k, r) for k, r in seeds}
+        # the 150 N arms close i at once; the cap arms re-run (i, 0) and reuse j's episodes
+        assert set(seeds) == ({(i, 0), (j, 0), (j, 1)} if a[1] == "150N" else {(i, 0)})
+    assert [t["points_all_success"] for t in ba.table(led)] == [1] * 8
+
+
+def _logging(outcomes: dict, log: dict, kill_after: int | None = None):
+    """A simulate that serves the episodes in ``log`` and simulates (and logs) the others,
+    killed (KeyboardInterrupt) before its ``kill_after``-th new episode; it counts them."""
+    fresh, _ = _served(outcomes)
+    new = []
+
+    def simulate(jobs):
+        out = []
+        for arm, j in jobs:
+            k = (arm, j["seed"])
+            if k not in log:
+                if kill_after is not None and len(new) == kill_after:
+                    raise KeyboardInterrupt
+                (log[k],) = fresh([(arm, j)])
+                new.append(k)
+            out.append(log[k])
+        return out
+
+    return simulate, new
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    return json.dumps(a) == json.dumps(b)  # NaN (no episode simulated) equal to itself
+
+
+def test_a_run_killed_and_resumed_makes_the_same_decisions_without_rerunning():
+    pts = _points()
+    rng = np.random.default_rng(3)
+    out = {
+        (a, k, r): (bool(rng.random() < 0.8), float(rng.choice([50.0, 200.0])))
+        for a in ba.ARMS
+        for k, _ in pts
+        for r in range(4)
+    }
+    whole, every = _logging(out, {})
+    full = ba.run_rounds(pts, 4, whole)
+    log: dict = {}
+    killed, first = _logging(out, log, kill_after=len(every) // 2)
+    with pytest.raises(KeyboardInterrupt):
+        ba.run_rounds(pts, 4, killed)
+    resume, rest = _logging(out, log)
+    resumed = ba.run_rounds(pts, 4, resume)
+    assert _same(ba.table(resumed), ba.table(full))
+    assert len(first) == len(every) // 2 and sorted(first + rest) == sorted(every)
+    assert sum(t["points_open"] for t in ba.table(full)) == 0
+
+
+def test_a_no_stop_arm_needs_its_150N_arm():
+    with pytest.raises(ValueError, match="needs its 150 N arm"):
+        ba.Ledger(_points(), 2, (PAPER_M01_CAP,))
+
+
+def test_expected_sequential_episodes_against_every_order():
+    for n, k in ((4, 2), (5, 3), (4, 4), (3, 0)):
+        for reps in range(1, n + 1):
+            orders = list(itertools.permutations([True] * k + [False] * (n - k)))
+            brute = np.mean([next((t + 1 for t in range(reps) if not o[t]), reps) for o in orders])
+            assert ba.expected_sequential_episodes(k, n, reps) == pytest.approx(brute)
+    assert ba.expected_sequential_episodes(19, 20, 20) == pytest.approx(21 / 2)
+    assert ba.expected_sequential_episodes(20, 20, 20) == 20
+    with pytest.raises(ValueError):
+        ba.expected_sequential_episodes(3, 2, 2)
+
+
+def test_the_maps_cost_on_the_sub_grid():
+    est = ba.map_estimate(ba.sub_grid(), 20)
+    assert est["points"] == len(ba.sub_grid()) == 14 * 15
+    assert est["episodes_without_closing"] == 20 * est["points"]
+    assert 20 * est["points_all_success"] < est["episodes"] < 0.5 * est["episodes_without_closing"]
+    thin = ba.map_estimate(ba.sub_grid(2), 20)
+    assert thin["points"] == 7 * 8 and thin["episodes"] < est["episodes"]
+
+
+def test_sub_grid_is_the_band_at_phi_0():
+    pts = np.array([p for _, p in ba.sub_grid()])
+    assert set(pts[:, 2]) == {0.0}
+    assert pts[:, 0].min() >= -3 and pts[:, 0].max() <= 1
+    assert pts[:, 1].min() >= 10 and pts[:, 1].max() <= 30
+    assert math.isclose(pts[:, 0].min(), -2.941176, abs_tol=1e-5)
+
+
+@pytest.mark.drake
+def test_two_real_arms_on_one_point_logged_and_resumed(tmp_path):
+    pytest.importorskip("pydrake")
+    arms = (PAPER_M01, ("paper", "150N", "m0_1ms"))
+    names = {a: "-".join(a) for a in arms}
+    confs = {names[a]: ba.arm_config(*a) for a in arms}
+    log = tmp_path / "band.jsonl"
+    pts = [p for p in ba.sub_grid() if abs(p[1][0] + 0.588235) < 1e-5 and p[1][1] > 28][:1]
+    sim = ba.LoggedPool(confs, names, log, 1, run=True)
+    try:
+        led = ba.run_rounds(pts, 2, sim, arms=arms)
+    finally:
+        sim.close()
+    rows = log.read_text().splitlines()
+    assert 2 <= len(rows) <= 4
+    again = ba.run_rounds(pts, 2, ba.LoggedPool(confs, names, log, 1, run=False), arms=arms)
+    assert ba.table(again) == ba.table(led)
+    for a in arms:
+        (i, _) = pts[0]
+        got = led.rows[a][i]
+        assert [r["seed"] for r in got] == [episode_seed(0, "naive", i, r) for r in range(len(got))]
+        assert all(r["config"] == names[a] and r["cpu_s"] > 0 for r in got)
+    assert bf.key(led.rows[arms[0]][i][0]) == bf.key(led.rows[arms[1]][i][0])
