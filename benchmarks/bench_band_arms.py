@@ -17,12 +17,18 @@ margins, force limit, perturbation bound), so its outcomes do not move with the 
 Only "points at N of N" (every repetition a success) is wanted, so the episodes run
 sequentially per point, repetition-major in rounds: in round r every point still open in an
 arm gets its repetition r, and a point closes at its first failure (it can no longer be at N
-of N). A no-stop arm takes the 150 N arm's episode of the same (point, seed) when its logged
-peak (window-averaged) force stayed at or below 150 N: the stop never fired, so at a 300 N cap
-it is the same episode; otherwise, and for a point still open after the 150 N arm's point
-closed, it is simulated with the cap. The success over the episodes run is printed for
-completeness; sequential closing stops every point at a failure, so it is not a success rate
-of the sub-grid.
+of N). An arm takes another arm's episode of the same (point, seed) when it is the same
+episode (``sources``, ``same_episode``):
+
+- a no-stop arm the 150 N arm's, when its logged peak (window-averaged) force stayed at or
+  below 150 N: the stop never fired, so at a 300 N cap it is the same episode; otherwise, and
+  for a point still open after the 150 N arm's point closed, it is simulated with the cap;
+- a paper arm the wide arm's, when both bounds drew the same offsets (the wide draw is
+  within 0.35 mm on both axes: about two episodes in three); the seed alone decides it;
+- a paper no-stop arm either of those, or the wide 150 N arm's when both tests hold.
+
+The success over the episodes run is printed for completeness; sequential closing stops every
+point at a failure, so it is not a success rate of the sub-grid.
 
     python -m benchmarks.bench_band_arms --estimate          # the cost, from the committed map
     python -m benchmarks.bench_band_arms --every 2           # 56 points, 20 repetitions
@@ -39,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import itertools
 import json
 import math
@@ -54,6 +61,7 @@ import numpy as np
 from benchmarks import bench_fidelity as bf
 from pih_drake.files import atomic_write_text
 from pih_drake.params import ParameterGrid
+from pih_drake.sim.perturbation import SIGMA_MM, GraspPerturbation, sample_perturbation
 from pih_drake.study.seeds import episode_seed
 
 #: The sub-grid around the band (the paper grid's points inside these bounds).
@@ -125,14 +133,44 @@ def job(index: int, point: np.ndarray, rep: int) -> dict:
 
 
 # -- the sequential bookkeeping (pure) ----------------------------------------------------
-def with_stop(arm: Arm) -> Arm:
-    """The arm with the 150 N stop and the same perturbation and contact."""
-    return (arm[0], WITH_STOP, arm[2])
-
-
 def reusable(row: dict) -> bool:
     """Whether an episode of the 150 N arm is also the no-stop arm's: its stop never fired."""
     return row["peak_force_N"] <= STOP_N[WITH_STOP]
+
+
+def perturbation_of(arm: Arm, seed: int) -> GraspPerturbation:
+    """The grasp offsets of this arm's episode of ``seed`` (as ``bench_fidelity`` draws them)."""
+    return _offsets(arm[0], seed)
+
+
+@functools.cache
+def _offsets(perturbation: str, seed: int) -> GraspPerturbation:
+    # asked for every source of every open point in every pass: drawn once per seed
+    return sample_perturbation(seed, SIGMA_MM, PERTURBATION_MM[perturbation])
+
+
+def sources(arm: Arm, arms: tuple[Arm, ...] = ARMS) -> list[Arm]:
+    """The arms (of ``arms``) whose episode of a (point, seed) can be this arm's own.
+
+    The same contact; the 150 N stop for a no-stop arm (its episode when the stop never
+    fired); the wide perturbation for a paper arm (its episode when both rules drew the same
+    offsets: every draw the paper's bound rejects and the wide one accepts changes them).
+    """
+    stops = {arm[1], WITH_STOP}
+    perts = {arm[0], "wide"}
+    out = [(p, s, arm[2]) for p in PERTURBATION_MM if p in perts for s in STOP_N if s in stops]
+    return [a for a in out if a != arm and a in arms]
+
+
+def same_episode(arm: Arm, source: Arm, seed: int, row: dict | None) -> bool:
+    """Whether ``source``'s episode of ``seed`` (``row``; None: not run yet) is also ``arm``'s.
+
+    Same offsets drawn, and for a no-stop arm a 150 N episode whose stop never fired (a row
+    not run yet passes that test: it may still).
+    """
+    if perturbation_of(arm, seed) != perturbation_of(source, seed):
+        return False
+    return arm[1] == source[1] or row is None or reusable(row)
 
 
 def is_open(rows: list[dict], reps: int) -> bool:
@@ -144,8 +182,8 @@ def is_open(rows: list[dict], reps: int) -> bool:
 class Ledger:
     """Per arm and point, its repetitions in order; per arm, the episodes simulated for it.
 
-    ``rows[arm][index][rep]`` is the episode of repetition ``rep`` (a no-stop arm's may be
-    the 150 N arm's own row, reused); ``simulated[arm]`` counts only the arm's own episodes.
+    ``rows[arm][index][rep]`` is the episode of repetition ``rep`` (maybe another arm's row,
+    the same episode); ``simulated[arm]`` holds only the episodes simulated for the arm.
     """
 
     points: list[tuple[int, np.ndarray]]
@@ -156,8 +194,6 @@ class Ledger:
 
     def __post_init__(self) -> None:
         for arm in self.arms:
-            if arm[1] != WITH_STOP and with_stop(arm) not in self.arms:
-                raise ValueError(f"arm {'/'.join(arm)} needs its 150 N arm")
             self.rows.setdefault(arm, {i: [] for i, _ in self.points})
             self.simulated.setdefault(arm, [])
 
@@ -172,41 +208,20 @@ class Ledger:
                 self.simulated[arm].append(row)
 
 
-def first_phase(ledger: Ledger) -> list[tuple[Arm, int]]:
-    """The (arm, point) pairs to simulate first in a round, each at its next repetition.
-
-    Every open point of a 150 N arm, and every open point of a no-stop arm that its 150 N
-    arm can no longer serve (that point closed there before this repetition).
-    """
-    out = []
-    for arm in ledger.arms:
-        for i in ledger.open_points(arm):
-            if arm[1] == WITH_STOP:
-                out.append((arm, i))
-            else:
-                base = ledger.rows[with_stop(arm)][i]
-                rep = len(ledger.rows[arm][i])
-                if len(base) <= rep and not is_open(base, ledger.reps):
-                    out.append((arm, i))
-    return out
-
-
-def second_phase(ledger: Ledger) -> tuple[list[tuple[Arm, int]], list[tuple[Arm, int]]]:
-    """After the first phase: the no-stop arms' open points that reuse the 150 N episode of
-    the same repetition, and those that re-simulate it with the cap (its stop fired).
-
-    A point whose 150 N row of that repetition is missing (not logged yet) is in neither.
-    """
-    reuse, rerun = [], []
-    for arm in ledger.arms:
-        if arm[1] == WITH_STOP:
-            continue
-        for i in ledger.open_points(arm):
-            base = ledger.rows[with_stop(arm)][i]
-            rep = len(ledger.rows[arm][i])
-            if len(base) > rep:
-                (reuse if reusable(base[rep]) else rerun).append((arm, i))
-    return reuse, rerun
+def decide(ledger: Ledger, arm: Arm, index: int) -> tuple[str, dict | None]:
+    """The next repetition of an open point: ("reuse", row), ("simulate", None) or ("wait",
+    None) while a source that may serve it has not run that repetition yet."""
+    rep = len(ledger.rows[arm][index])
+    seed = episode_seed(MAP_SEED, "naive", index, rep)
+    wait = False
+    for src in sources(arm, ledger.arms):
+        rows = ledger.rows[src][index]
+        row = rows[rep] if len(rows) > rep else None
+        if row is not None and same_episode(arm, src, seed, row):
+            return "reuse", row
+        if row is None and len(rows) == rep and is_open(rows, ledger.reps):
+            wait = wait or same_episode(arm, src, seed, None)
+    return ("wait", None) if wait else ("simulate", None)
 
 
 Simulate = Callable[[list[tuple[Arm, dict]]], list[dict | None]]
@@ -221,29 +236,37 @@ def run_rounds(
 ) -> Ledger:
     """All arms sequentially per point, repetition-major, in at most ``reps`` rounds.
 
+    In a round every open point of every arm gets its next repetition, in passes: each pass
+    simulates (in one batch) what no other arm can serve and takes what another arm's
+    episode serves; a point waits for the next pass while a source may still serve it.
+
     Args:
         points: the sub-grid, (grid index, (x, theta, phi)).
         reps: the repetitions a point needs to be at ``reps`` of ``reps``.
         simulate: episodes of (arm, pair) jobs, in order (None: not available, in a report).
         on_round: called after each round with its number and the ledger.
-        arms: the arms (each no-stop arm with its 150 N arm).
+        arms: the arms to run.
     """
     ledger = Ledger(points, reps, arms)
     where = dict(points)
-
-    def run(pairs: list[tuple[Arm, int]]) -> None:
-        jobs = [(arm, job(i, where[i], len(ledger.rows[arm][i]))) for arm, i in pairs]
-        for (arm, i), row in zip(pairs, simulate(jobs)):
-            ledger.add(arm, i, row, simulated=True)
-
     for r in range(reps):
-        if not any(ledger.open_points(arm) for arm in arms):
+        todo = [(arm, i) for arm in arms for i in ledger.open_points(arm)]
+        if not todo:
             break
-        run(first_phase(ledger))
-        reuse, rerun = second_phase(ledger)
-        for arm, i in reuse:
-            ledger.add(arm, i, ledger.rows[with_stop(arm)][i][len(ledger.rows[arm][i])], False)
-        run(rerun)
+        while todo:
+            plan = [(arm, i, *decide(ledger, arm, i)) for arm, i in todo]
+            sim = [(arm, i) for arm, i, what, _ in plan if what == "simulate"]
+            jobs = [(arm, job(i, where[i], len(ledger.rows[arm][i]))) for arm, i in sim]
+            for arm, i, what, row in plan:
+                if what == "reuse":
+                    ledger.add(arm, i, row, simulated=False)
+            got = simulate(jobs) if jobs else []
+            for (arm, i), row in zip(sim, got):
+                ledger.add(arm, i, row, simulated=True)
+            waiting = [(arm, i) for arm, i, what, _ in plan if what == "wait"]
+            if len(waiting) == len(todo):
+                break  # nothing ran (a report: the log ends here)
+            todo = waiting
         if on_round:
             on_round(r, ledger)
     return ledger
@@ -267,6 +290,7 @@ def table(ledger: Ledger) -> list[dict]:
                 ),
                 "points_open": len(ledger.open_points(arm)),
                 "episodes_run": len(rows),
+                "successes_of_episodes_run": sum(bool(r["success"]) for r in rows),
                 "success_of_episodes_run": (
                     float(np.mean([r["success"] for r in rows])) if rows else float("nan")
                 ),
@@ -291,8 +315,9 @@ def markdown_table(rows: list[dict], reps: int, command: str) -> str:
     for t in rows:
         lines.append(
             f"| {t['perturbation']} | {t['stop']} | {t['contact']} | {t['points_all_success']}"
-            f" of {t['points']} | {t['points_open']} | {t['success_of_episodes_run']:.3f} of"
-            f" {t['episodes_run']} | {t['episodes_simulated']} | {t['cpu_s_per_episode']:.2f} |"
+            f" of {t['points']} | {t['points_open']} | {t['successes_of_episodes_run']}/"
+            f"{t['episodes_run']} = {t['success_of_episodes_run']:.3f} |"
+            f" {t['episodes_simulated']} | {t['cpu_s_per_episode']:.2f} |"
         )
     return "\n".join(lines)
 

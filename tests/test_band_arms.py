@@ -121,8 +121,9 @@ def test_every_arm_gets_the_maps_seeds():
     for a in ba.ARMS:
         seeds = {(k, r): s for arm, k, r, s in asked if arm == a}
         assert seeds == {(k, r): episode_seed(0, "naive", k, r) for k, r in seeds}
-        # the 150 N arms close i at once; the cap arms re-run (i, 0) and reuse j's episodes
-        assert set(seeds) == ({(i, 0), (j, 0), (j, 1)} if a[1] == "150N" else {(i, 0)})
+        # the wide 150 N arms close i at once and run j; the others take j's episodes (the
+        # same offsets at j) and simulate (i, 0): the stop fired, the offsets differ at i
+        assert set(seeds) == ({(i, 0), (j, 0), (j, 1)} if a[:2] == ("wide", "150N") else {(i, 0)})
     assert [t["points_all_success"] for t in ba.table(led)] == [1] * 8
 
 
@@ -173,9 +174,30 @@ def test_a_run_killed_and_resumed_makes_the_same_decisions_without_rerunning():
     assert sum(t["points_open"] for t in ba.table(full)) == 0
 
 
-def test_a_no_stop_arm_needs_its_150N_arm():
-    with pytest.raises(ValueError, match="needs its 150 N arm"):
-        ba.Ledger(_points(), 2, (PAPER_M01_CAP,))
+def test_both_rules_draw_the_same_offsets_exactly_when_the_wide_ones_are_within_one_sigma():
+    paper, wide = ("paper", "150N", "m01_2ms"), ("wide", "150N", "m01_2ms")
+    same = 0
+    for seed in range(2000):
+        w = ba.perturbation_of(wide, seed)
+        inside = max(abs(w.dx_mm), abs(w.dy_mm)) <= 0.35
+        assert (ba.perturbation_of(paper, seed) == w) == inside
+        same += inside
+    assert 0.6 < same / 2000 < 0.72  # (P(|z| < 1) / P(|z| < 1.4)) ** 2 = 0.66
+
+
+def test_the_paper_arm_takes_the_wide_arms_episode_of_the_same_offsets():
+    wide, paper = ("wide", "150N", "m01_2ms"), ("paper", "150N", "m01_2ms")
+    (i, _), (j, _) = _points()  # i: repetition 0's offsets differ; every other one the same
+    out = {(a, k, r): (True, 10.0) for a in (wide, paper) for k in (i, j) for r in range(3)}
+    out[(wide, i, 0)] = (False, 170.0)  # offsets the paper's bound rejects
+    out[(wide, j, 1)] = (False, 170.0)  # the same offsets in both: the same failure
+    simulate, asked = _served(out)
+    led = ba.run_rounds(_points(), 3, simulate, arms=(wide, paper))
+    # i: the paper arm's own repetition 0, then its own 1 and 2 (wide closed i); j: wide's
+    assert sorted((k, r) for a, k, r, _ in asked if a == paper) == [(i, 0), (i, 1), (i, 2)]
+    assert led.rows[paper][j] == led.rows[wide][j] and led.rows[paper][j][1] is led.rows[wide][j][1]
+    assert [t["episodes_simulated"] for t in ba.table(led)] == [3, 3]
+    assert [t["points_all_success"] for t in ba.table(led)] == [0, 1]
 
 
 def test_expected_sequential_episodes_against_every_order():
