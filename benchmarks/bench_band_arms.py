@@ -51,6 +51,7 @@ import json
 import math
 import multiprocessing as mp
 import sys
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -382,13 +383,24 @@ class LoggedPool:
         return [self.done.get(k) for k in keys]
 
     def close(self) -> None:
+        """Stop the workers; on an interrupt, the episodes not started are dropped."""
         if self.pool is not None:
-            self.pool.shutdown()
+            self.pool.shutdown(cancel_futures=True)
 
 
-def _round_line(r: int, ledger: Ledger) -> None:
-    opened = {"/".join(a): len(ledger.open_points(a)) for a in ledger.arms}
-    print(f"after round {r + 1}: open points per arm {opened}", flush=True)
+def _round_printer() -> Callable[[int, Ledger], None]:
+    t0 = time.perf_counter()
+
+    def line(r: int, ledger: Ledger) -> None:
+        n = sum(len(v) for v in ledger.simulated.values())
+        opened = ", ".join(f"{'/'.join(a)} {len(ledger.open_points(a))}" for a in ledger.arms)
+        print(
+            f"after round {r + 1} ({time.perf_counter() - t0:.0f} s, {n} episodes simulated):"
+            f" open points {opened}",
+            flush=True,
+        )
+
+    return line
 
 
 def _bad(msg: str) -> int:
@@ -432,7 +444,7 @@ def main(argv: list[str] | None = None) -> int:
         {names[arm]: c for arm, c in confs.items()}, names, log, a.workers, not a.report_only
     )
     try:
-        ledger = run_rounds(points, a.reps, sim, None if a.report_only else _round_line)
+        ledger = run_rounds(points, a.reps, sim, None if a.report_only else _round_printer())
     finally:
         sim.close()
     rows = table(ledger)
