@@ -116,6 +116,33 @@ def nonnegative() -> _Check:
     return between(0, None)
 
 
+class _BeforeCheck(_Check):
+    """A check pydantic runs before the type check (it sees the raw value)."""
+
+    def __get_pydantic_core_schema__(self, source, handler):
+        from pydantic_core import core_schema
+
+        return core_schema.no_info_before_validator_function(self.check, handler(source))
+
+
+def integer(lo: int | None = None, hi: int | None = None, *, null: bool = False) -> _Check:
+    """An integer in a range, for ``Annotated[int, integer(1)]``: one message for a wrong
+    type and a wrong value alike, so a float or a string is told the range too
+    (``must be an integer >= 1 or null, got 2.5``; ``between`` alone says only "must be an
+    integer" for those)."""
+    shown = "an integer " + _bound_text(lo, hi, False, False) + (" or null" if null else "")
+
+    def check(v):
+        if v is None and null:
+            return v
+        is_int = isinstance(v, int) and not isinstance(v, bool)
+        if not is_int or (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise ValueError(f"must be {shown}, got {short_repr(v)}")
+        return v
+
+    return _BeforeCheck(check)
+
+
 def one_of(*values) -> _Check:
     """One of a few numbers (``must be 0 or 1``); for names use ``Literal``."""
     shown = ", ".join(_num(v) for v in values[:-1]) + f" or {_num(values[-1])}"

@@ -26,6 +26,7 @@ from pih_drake.config import (
     apply_overrides,
     between,
     from_dict,
+    integer,
     load_yaml,
     one_of,
     to_dict,
@@ -333,12 +334,22 @@ class NaiveConfig:
 
     ``slices`` keeps only the points whose value on a grid axis is one of those listed, e.g.
     ``{phi_deg: [0.0, 11.25]}`` for the paper's Figure 5 slices (with ``points``: both apply).
+
+    Attributes:
+        stop_after_failures: close a point at its K-th failure (no more episodes there). The
+            sweep stays repetition-major (round r runs repetition r of every point still
+            open) with the full map's seeds, so each episode is the full map's episode of
+            that (point, repetition). A point's membership of a contour that allows fewer
+            than K failures in ``repeats`` is then exact (K = 2 with 20 repeats: the 99 %
+            contour, 20 of 20, and the 95 % contour, 19 of 20); a closed point's rate is a
+            coarse estimate from its fewer episodes. null: every point ``repeats`` times.
     """
 
     repeats: Annotated[int, between(1, 100000)] = 100
     points: tuple[int, ...] | None = None
     slices: dict[str, tuple[float, ...]] | None = None
     batch_size: Annotated[int, between(1, 100000)] = 64
+    stop_after_failures: Annotated[int | None, integer(1, null=True)] = None
 
 
 @dataclass(frozen=True)

@@ -62,6 +62,8 @@ class StageInfo:
     stopped_at: _COUNT | None = None
     stop_reason: str | None = None
     user_stop: _COUNT | None = None
+    # naive with ``naive.stop_after_failures``: the points closed before all repetitions
+    closed: _COUNT | None = None
 
 
 @dataclass(frozen=True)

@@ -449,27 +449,33 @@ def run_keyed(
     rows = log.read(repair=True)
     have = {key_of_row(r): r for r in rows}
     todo = [k for k in keys if k not in have]
-    next_sample = (max(r["sample"] for r in rows) + 1) if rows else 0
     bar = Progress(len(keys), len(keys) - len(todo), stage, window, progress)
     bar.seed_window(have[k]["success"] for k in keys if k in have)
     run.set_stage(stage, status="running", samples=len(keys) - len(todo), total=len(keys))
     try:
-        for start in range(0, len(todo), batch_size):
-            chunk = todo[start : start + batch_size]
-            tasks = [make_task(next_sample + j, k) for j, k in enumerate(chunk)]
-            results = executor.run(tasks, on_result=bar.on_result)
-            new = [
-                _row(t, r, {**({"index": t["index"]} if "index" in t else {}), **row_extra(k)})
-                for t, r, k in zip(tasks, results, chunk)
-            ]
-            log.append(new)
-            for k, r in zip(chunk, new):
-                have[k] = r
-            next_sample += len(chunk)
+        _run_todo(log, todo, make_task, row_extra, executor, batch_size, bar, have)
     finally:
         bar.close()
     run.set_stage(stage, status="done", samples=len(keys), total=len(keys))
     return [have[k] for k in keys]
+
+
+def _run_todo(log, todo, make_task, row_extra, executor, batch_size, bar, have) -> None:
+    """Simulate the episodes of keys ``todo`` in batches, appending each batch to ``log``
+    (durable before the next starts) and its rows to ``have`` (key -> row)."""
+    next_sample = (max(r["sample"] for r in have.values()) + 1) if have else 0
+    for start in range(0, len(todo), batch_size):
+        chunk = todo[start : start + batch_size]
+        tasks = [make_task(next_sample + j, k) for j, k in enumerate(chunk)]
+        results = executor.run(tasks, on_result=bar.on_result)
+        new = [
+            _row(t, r, {**({"index": t["index"]} if "index" in t else {}), **row_extra(k)})
+            for t, r, k in zip(tasks, results, chunk)
+        ]
+        log.append(new)
+        for k, r in zip(chunk, new):
+            have[k] = r
+        next_sample += len(chunk)
 
 
 def _grid_task(cfg: StudyConfig, grid: ParameterGrid, stage: str):
@@ -502,7 +508,105 @@ def _point_rep_key(row) -> tuple:
     return (row["index"], row["rep"])
 
 
+def sequential_keys(points, outcomes: dict, repeats: int, stop_after_failures: int):
+    """The (point, repetition) keys of a map that closes a point at its K-th failure.
+
+    Repetition-major: round r holds repetition r of every point with fewer than
+    ``stop_after_failures`` failures in its repetitions before r. A round's open points
+    depend on the outcomes of the rounds before it, so the keys go as far as ``outcomes``
+    decide: up to and including the first round with an episode not in ``outcomes``.
+
+    Args:
+        points: grid indices of the map, in run order.
+        outcomes: (point, repetition) -> success, of the episodes logged so far.
+        repeats: the most episodes a point gets.
+        stop_after_failures: K.
+
+    Returns:
+        The keys in run order; once every one of them is in ``outcomes``, the map is complete.
+    """
+    failures = dict.fromkeys((int(p) for p in points), 0)
+    keys: list[tuple[int, int]] = []
+    for rep in range(repeats):
+        round_keys = [(p, rep) for p, f in failures.items() if f < stop_after_failures]
+        keys += round_keys
+        if any(k not in outcomes for k in round_keys):
+            break
+        for p, _ in round_keys:
+            failures[p] += not outcomes[(p, rep)]
+    return keys
+
+
+def _counts(rows) -> tuple[collections.Counter, collections.Counter]:
+    """(episodes, failures) per grid index of naive rows."""
+    n, failures = collections.Counter(), collections.Counter()
+    for r in rows:
+        n[int(r["index"])] += 1
+        failures[int(r["index"])] += not r["success"]
+    return n, failures
+
+
+def naive_closed(rows: list[dict], repeats: int, stop_after_failures: int | None) -> dict:
+    """Points of a naive log closed before ``repeats`` episodes: index -> episodes it got."""
+    if stop_after_failures is None:
+        return {}
+    n, failures = _counts(rows)
+    return {i: n[i] for i in n if failures[i] >= stop_after_failures and n[i] < repeats}
+
+
+def _episodes_at_most(points, rows, repeats: int, stop_after_failures: int) -> int:
+    """The most episodes a sequential map can end with, given its logged ``rows``."""
+    n, failures = _counts(rows)
+    return len(rows) + sum(repeats - n[p] for p in points if failures[p] < stop_after_failures)
+
+
+def _run_sequential_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool):
+    """The naive map with ``naive.stop_after_failures``: round after round, only the points
+    still open; the log decides which are open, so a killed map resumes to the same one."""
+    grid = cfg.grid.build()
+    points = [int(p) for p in naive_points(grid, cfg.naive)]
+    repeats, k_stop = cfg.naive.repeats, cfg.naive.stop_after_failures
+    log = run.log("naive")
+    have = {_point_rep_key(r): r for r in log.read(repair=True)}
+    make = _grid_task(cfg, grid, "naive")
+    bar = Progress(len(points) * repeats, len(have), "naive", ROLLING_WINDOW, progress)
+    bar.seed_window(r["success"] for r in have.values())
+    try:
+        while True:
+            outcomes = {k: bool(r["success"]) for k, r in have.items()}
+            keys = sequential_keys(points, outcomes, repeats, k_stop)
+            todo = [k for k in keys if k not in have]
+            bar.bar.total = _episodes_at_most(points, have.values(), repeats, k_stop)
+            run.set_stage("naive", status="running", samples=len(have), total=bar.bar.total)
+            if not todo:
+                break
+            _run_todo(log, todo, make, _point_rep_fields, executor, cfg.naive.batch_size, bar, have)
+    finally:
+        bar.close()
+    rows = [have[k] for k in keys]
+    closed = naive_closed(rows, repeats, k_stop)
+    reason = (
+        f"{len(closed)} of {len(points)} points closed at their failure {k_stop}"
+        f" (naive.stop_after_failures) after {min(closed.values(), default=0)}-"
+        f"{max(closed.values(), default=0)} episodes, the other {len(points) - len(closed)}"
+        f" ran all {repeats}"
+    )
+    run.set_stage(
+        "naive",
+        status="done",
+        samples=len(rows),
+        total=len(rows),
+        stopped_at=len(rows),
+        stop_reason=reason,
+        closed=len(closed),
+    )
+    return rows
+
+
 def run_naive(run: RunDir, cfg: StudyConfig, executor: Executor, progress: bool = True):
+    """Run (or continue) the naive map of ``cfg.naive``; returns its rows in run order."""
+    if cfg.naive.stop_after_failures is not None:
+        return _run_sequential_naive(run, cfg, executor, progress)
     grid = cfg.grid.build()
     keys = naive_keys(grid, naive_points(grid, cfg.naive), cfg.naive.repeats)
     return run_keyed(
