@@ -14,8 +14,11 @@ Run directories are given by ``--map``, ``--default``, ``--paper-method`` and ``
 (``learn.jsonl.gz``, as committed).
 
 * Reference map: per grid point of the mapped slices, successes / episodes of naive sampling.
-  A point is inside the 95 % (99 %) contour when its reference success is at least 95 % (99 %),
-  i.e. with 20 episodes at least 19 (all 20).
+  A point is inside the 95 % (99 %) contour when at least 95 % (99 %) of its planned episodes
+  succeed, i.e. with 20 episodes at least 19 (all 20); a map that closes a point at its 2nd
+  failure (``naive.stop_after_failures: 2``) decides both exactly
+  (``pih_drake.study.selection.contour_membership``), and a closed point's colour is its rate
+  k/n from its fewer episodes.
 * Table 1: each study's ten separated candidates with the learner's estimate, the re-sampled
   rate and the reference success at that grid point (candidates off the mapped slices have
   no reference and are counted apart).
@@ -37,8 +40,9 @@ import numpy as np
 from pih_drake.learning.binomial import wilson_interval
 from pih_drake.learning.history import ROLLING_WINDOW, figure4_crossings, rolling_success
 from pih_drake.params import ParameterGrid
+from pih_drake.study.config import naive_points
 from pih_drake.study.rundir import RunDir, SampleLog
-from pih_drake.study.selection import naive_summary
+from pih_drake.study.selection import closed_note, contour_membership, naive_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -92,11 +96,31 @@ def map_counts(run: Path, grid: ParameterGrid) -> tuple[np.ndarray, np.ndarray]:
     return k, n
 
 
-def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray, mapped_phis=()) -> list[dict]:
+def map_plan(run: Path, grid: ParameterGrid) -> tuple[np.ndarray, int | None]:
+    """(episodes planned per grid index, ``naive.stop_after_failures``) of a naive run."""
+    cfg = RunDir.open(run)[1]
+    planned = np.zeros(len(grid), int)
+    planned[naive_points(grid, cfg.naive)] = cfg.naive.repeats
+    return planned, cfg.naive.stop_after_failures
+
+
+def membership(k: np.ndarray, n: np.ndarray, planned: np.ndarray, level: float) -> list:
+    """Per grid index: True / False inside the ``level`` contour, None where undecided."""
+    inside, decided = contour_membership(k, n, planned, level)
+    return [bool(i) if d else None for i, d in zip(inside, decided)]
+
+
+def candidate_rows(
+    run: Path, k: np.ndarray, n: np.ndarray, mapped_phis=(), planned: np.ndarray | None = None
+) -> list[dict]:
     """Table 1 of one study: its candidates with re-sampled and reference success.
 
     ``mapped_phis``: the phi values of the map's slices (``on_map`` marks a candidate there).
+    ``planned``: the reference's planned episodes per grid index (default ``n``: every
+    point ran all its episodes); ``in95``, ``in99`` are None where it does not decide.
     """
+    planned = n if planned is None else planned
+    in95, in99 = membership(k, n, planned, 0.95), membership(k, n, planned, 0.99)
     res = {int(r["index"]): r for r in read_csv(run / "resample.csv")}
     out = []
     for c in read_csv(run / "candidates.csv"):
@@ -122,7 +146,7 @@ def candidate_rows(run: Path, k: np.ndarray, n: np.ndarray, mapped_phis=()) -> l
             row["ref"] = p
             m, hw = wilson_interval(np.array(row["ref_n"]), np.array(row["ref_k"]))
             row["ref_lo"], row["ref_hi"] = float(m - hw), float(m + hw)
-            row["in95"], row["in99"] = bool(p >= 0.95), bool(p >= 0.99)
+            row["in95"], row["in99"] = in95[i], in99[i]
         out.append(row)
     return out
 
@@ -145,6 +169,10 @@ def _fmt(v) -> str:
     return "-" if v is None else str(v)
 
 
+def _yes_no(inside: bool | None) -> str:
+    return "undecided" if inside is None else "yes" if inside else "no"
+
+
 def print_table1(name: str, rows: list[dict]) -> dict:
     print(f"\n### Table 1, {name}\n")
     print(
@@ -161,7 +189,7 @@ def print_table1(name: str, rows: list[dict]) -> dict:
                 f"{r['ref_k']}/{r['ref_n']} = {_pct(r['ref'])} % "
                 f"[{_pct(r['ref_lo'])}, {_pct(r['ref_hi'])}]"
             )
-            in95, in99 = ("yes" if r["in95"] else "no"), ("yes" if r["in99"] else "no")
+            in95, in99 = (_yes_no(r["in95"]), _yes_no(r["in99"]))
         else:
             ref, in95, in99 = "not sampled", "-", "-"
         print(
@@ -175,9 +203,9 @@ def print_table1(name: str, rows: list[dict]) -> dict:
         "candidates": len(rows),
         "with_reference": len(ref),
         "on_map": len(on),
-        "in95": sum(r["in95"] for r in ref),
-        "in99": sum(r["in99"] for r in ref),
-        "in99_on_map": sum(r["in99"] for r in on),
+        "in95": sum(bool(r["in95"]) for r in ref),
+        "in99": sum(bool(r["in99"]) for r in ref),
+        "in99_on_map": sum(bool(r["in99"]) for r in on),
     }
     print(
         f"\n{name}: {summary['in99']} of {len(ref)} candidates with a reference at or above 99 %"
@@ -236,13 +264,21 @@ def main(argv: list[str] | None = None) -> int:
 
     grid = read_grid(args.map)
     k, n = map_counts(args.map, grid)
+    planned, k_stop = map_plan(args.map, grid)
     mapped = np.flatnonzero(n)
     print(f"# The paper's section 6.1 on the Drake cell\n\n## Reference map ({args.map.name})\n")
+    closed = int(np.sum((n < planned) & (n - k >= (k_stop or 0)))) if k_stop else 0
     print(
         f"{int(n.sum())} naive episodes over {len(mapped)} grid points, "
         f"{int(n[mapped].min()) if len(mapped) else 0}-{int(n.max())} per point"
+        + (
+            f"; {closed} points closed at failure {k_stop} (naive.stop_after_failures)"
+            if k_stop
+            else ""
+        )
     )
     mean = np.where(n > 0, k / np.maximum(n, 1), np.nan)
+    in95, in99 = membership(k, n, planned, 0.95), membership(k, n, planned, 0.99)
     summary: dict = {"map": {"episodes": int(n.sum()), "points": int(len(mapped))}}
     phis = grid.points[:, grid.names.index("phi_deg")]
     for phi in sorted({float(phis[i]) for i in mapped}):
@@ -250,8 +286,9 @@ def main(argv: list[str] | None = None) -> int:
         m = mean[on]
         s = {
             "points": int(len(on)),
-            "ge95": int(np.sum(m >= 0.95)),
-            "ge99": int(np.sum(m >= 0.99)),
+            "ge95": sum(bool(in95[i]) for i in on),
+            "ge99": sum(bool(in99[i]) for i in on),
+            "undecided": sum(in95[i] is None or in99[i] is None for i in on),
             "any_success": int(np.sum(m > 0)),
             "best": float(m.max()),
         }
@@ -262,10 +299,10 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     # Table 1's reference: the map, plus naive runs of the candidates off its slices
-    kt, nt = k.copy(), n.copy()
+    kt, nt, pt = k.copy(), n.copy(), planned.copy()
     for run in args.extra:
         ke, ne = map_counts(run, grid)
-        kt, nt = kt + ke, nt + ne
+        kt, nt, pt = kt + ke, nt + ne, pt + map_plan(run, grid)[0]
         print(f"- {run.name}: {int(ne.sum())} naive episodes at {int(np.sum(ne > 0))} more points")
     studies = {
         "default study (online CV)": args.default,
@@ -276,18 +313,23 @@ def main(argv: list[str] | None = None) -> int:
         if not (run / "candidates.csv").is_file():
             print(f"\n{name}: {run} has no candidates yet")
             continue
-        rows = candidate_rows(run, kt, nt, {float(phis[i]) for i in mapped})
+        rows = candidate_rows(run, kt, nt, {float(phis[i]) for i in mapped}, pt)
         tables[name] = rows
         summary[name] = print_table1(name, rows)
         groups.append((name, tuple(r["index"] for r in rows)))
     args.out.mkdir(parents=True, exist_ok=True)
     fig5 = args.out / "paper_reproduction_map.png"
+    note = closed_note(k_stop, int(planned.max()))
+    episodes = (
+        f"up to {int(planned.max())} episodes per point;\n{note}"
+        if note
+        else f"{int(n[mapped].min()) if len(mapped) else 0}+ episodes per point"
+    )
     plot_slices(
         fig5,
         grid,
         mean,
-        f"Reference map (naive, {int(n[mapped].min()) if len(mapped) else 0}+ episodes per point)"
-        " and the studies' candidates",
+        f"Reference map (naive, {episodes}) and the studies' candidates",
         contour=(0.95, 0.99),
         groups=tuple(groups),
         only_populated=True,

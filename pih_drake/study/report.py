@@ -19,7 +19,7 @@ from pih_drake.params import PARAM_NAMES
 from pih_drake.study import plots, provenance, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, ConfigError, StudyConfig
 from pih_drake.study.rundir import RunDir
-from pih_drake.study.selection import naive_summary
+from pih_drake.study.selection import closed_note, contour_membership, naive_summary, ordinal
 from pih_drake.study.summary import (
     RunSummary,
     at_force_limit,
@@ -338,7 +338,7 @@ def build_report(
         )
         if naive_tab is not None:
             nt = naive_tab.get(t["index"])
-            line += f" {_pct(nt[0])} +- {_pct(nt[1])} |" if nt else " - |"
+            line += f" {_pct(nt[0])} +- {_pct(nt[1])} (n={nt[2]}) |" if nt else " - |"
         line += f" {_pct(t['mean'])} +- {_pct(t['ci'])} (n={t['n']}) |" if t["n"] else " - |"
         if "status" in t:
             line += f" {t['status'] or '-'} |"
@@ -420,11 +420,12 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     mean = np.full(len(grid), np.nan)
     for i, v in summ.items():
         mean[i] = v[0]
+    note = closed_note(cfg.naive.stop_after_failures, cfg.naive.repeats)
     plots.plot_slices(
         run.file("slices.png"),
         grid,
         mean,
-        f"{cfg.name}: naive sampling ({len(rows)} simulations)",
+        f"{cfg.name}: naive sampling ({len(rows)} simulations)" + (f"\n{note}" if note else ""),
         contour=(0.95, 0.99),
         only_populated=True,
         label="naive success [%]",
@@ -434,8 +435,9 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     lines = [
         f"# Naive sampling report: {cfg.name}",
         "",
-        f"- {len(rows)} simulations over {len(summ)} grid points ({cfg.naive.repeats} each planned),"
-        f" simulator {cfg.simulator.backend}, seed {cfg.seed}.",
+        f"- {len(rows)} simulations over {len(summ)} grid points ({cfg.naive.repeats} each planned"
+        f"{_stop_text(cfg, summ)}), simulator {cfg.simulator.backend}, seed {cfg.seed}.",
+        *_contour_lines(cfg, summ),
         f"- Wall time {_fmt_s(wall)} over {len(sessions)} session(s).",
         "- Per-point table: [naive.csv](naive.csv); samples: "
         + _log_links(run, "naive", "naive.samples.csv"),
@@ -454,6 +456,41 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
     atomic_write_text(path, "\n".join(lines) + "\n")
     report_html.write_beside(path)
     return path
+
+
+def _stop_text(cfg: StudyConfig, summ: dict) -> str:
+    """``, a point closed at its 2nd failure: 130 closed after 2-15 episodes`` ('' if no stop)."""
+    k_stop, repeats = cfg.naive.stop_after_failures, cfg.naive.repeats
+    if k_stop is None:
+        return ""
+    closed = [n for _p, _hw, n, k in summ.values() if n - k >= k_stop and n < repeats]
+    where = f" after {min(closed)}-{max(closed)} episodes" if closed else ""
+    return (
+        f"; a point is closed at its {ordinal(k_stop)} failure (naive.stop_after_failures):"
+        f" {len(closed)} closed{where}"
+    )
+
+
+def _contour_lines(cfg: StudyConfig, summ: dict) -> list[str]:
+    """The points inside the map's 99 % and 95 % contours (``contour_membership``)."""
+    if not summ:
+        return []
+    n = np.array([v[2] for v in summ.values()])
+    k = np.array([v[3] for v in summ.values()])
+    repeats = cfg.naive.repeats
+    parts, undecided = [], 0
+    for level in (0.99, 0.95):
+        inside, decided = contour_membership(k, n, repeats, level)
+        need = math.ceil(level * repeats - 1e-9)
+        least = "" if need == repeats else "at least "
+        parts.append(
+            f"{int(inside.sum())} inside the {100 * level:g} % contour ({least}{need} of {repeats})"
+        )
+        undecided = max(undecided, int((~decided).sum()))
+    line = "- " + ", ".join(parts)
+    if undecided:
+        line += f"; {undecided} points undecided (fewer than {repeats} episodes, too few failures)"
+    return [line + "."]
 
 
 # --- a lower force limit -----------------------------------------------------------------

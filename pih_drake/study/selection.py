@@ -153,3 +153,47 @@ def naive_summary(grid: ParameterGrid, rows: list[dict], z: float) -> dict[int, 
         k[r["index"]] += bool(r["success"])
     p, hw = binomial_ci(k, n, z)
     return {int(i): (float(p[i]), float(hw[i]), int(n[i]), int(k[i])) for i in np.flatnonzero(n)}
+
+
+def contour_membership(successes, episodes, repeats, level: float):
+    """Whether each point of a naive map lies inside its ``level`` success contour.
+
+    The contour is that of the full map: a point is inside when at least
+    ``ceil(level x repeats)`` of its ``repeats`` episodes succeed (with 20: all 20 for 99 %,
+    19 for 95 %). So it is inside only if it ran all ``repeats``; a point with fewer
+    episodes (closed by ``naive.stop_after_failures``, or a map stopped part-way) is outside
+    once its failures exceed the ``repeats - ceil(level x repeats)`` the contour allows, and
+    undecided otherwise. A map that closes points at their K-th failure decides every point
+    for the contours that allow fewer than K failures (K = 2, 20 repeats: both).
+
+    Args:
+        successes, episodes: per point (arrays of the same shape).
+        repeats: the episodes planned per point (a number, or an array like ``episodes``).
+        level: the contour's success rate in (0, 1].
+
+    Returns:
+        (inside, decided): bool arrays; ``inside`` is False where not ``decided``.
+    """
+    k, n = np.asarray(successes, int), np.asarray(episodes, int)
+    planned = np.broadcast_to(np.asarray(repeats, int), n.shape)
+    need = np.ceil(level * planned - 1e-9).astype(int)  # 0.95 x 20 is 19, not 19.000...04
+    ran_all = n == planned
+    inside = ran_all & (k >= need)
+    decided = ran_all | (n - k > planned - need)
+    return inside, decided
+
+
+def ordinal(k: int) -> str:
+    """``1st``, ``2nd``, ``3rd``, ``4th`` ... ``11th``, ``21st``."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
+
+
+def closed_note(stop_after_failures: int | None, repeats: int) -> str:
+    """What a map's colours mean for its closed points (figure text; '' for a full map)."""
+    if stop_after_failures is None:
+        return ""
+    return (
+        f"a point closed at its {ordinal(stop_after_failures)} failure shows k/n of its"
+        f" fewer than {repeats} episodes (a coarse rate)"
+    )
