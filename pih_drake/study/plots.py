@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -255,7 +256,9 @@ def plot_slices(
         fig.legend(
             handles, labels, loc="outside lower center", ncols=min(len(handles), 4), fontsize=8
         )
-    fig.suptitle(title)
+    # about 10 title characters to the inch: a long title (a map's note) wraps, not clips
+    width = max(40, int(10 * 4.3 * cols))
+    fig.suptitle("\n".join(textwrap.fill(line, width) for line in title.splitlines()))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
