@@ -59,6 +59,7 @@ OVERRIDES = {
     "simulator": "simulator.backend",
     "out": "output.run_dir",
     "repeats": None,  # command specific
+    "stop_after_failures": None,  # naive
 }
 #: Options that may change when resuming (they do not change the results).
 RESUMABLE = {"workers", "executor", "scheduler", "iterations"}
@@ -146,6 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="AXIS=V,..",
         help="only the points with these values of a grid axis, e.g. phi_deg=0,11.25",
+    )
+    p.add_argument(
+        "--stop-after-failures",
+        type=_count_or_none,
+        metavar="K|none",
+        help="close a point at its K-th failure (none: every point N times)",
     )
 
     p = sub.add_parser(
@@ -239,12 +246,34 @@ def _overrides(args) -> dict:
             out["naive.points"] = points
         if args.slice:
             out["naive.slices"] = _slices(args.slice)
+        if args.stop_after_failures is not None:
+            out["naive.stop_after_failures"] = args.stop_after_failures.value
     if getattr(args, "command", None) == "bandwidth":
         if args.repetitions is not None:
             out["bandwidth.repetitions"] = args.repetitions
         if args.samples is not None:
             out["bandwidth.samples"] = args.samples
     return out
+
+
+class _Given:
+    """An option's value as given, ``None`` included (argparse's ``None`` means "not given")."""
+
+    def __init__(self, value) -> None:
+        self.value = value
+
+
+def _count_or_none(text: str) -> _Given:
+    """``--stop-after-failures``: ``none`` is null; a number or word goes to the config's
+    check as it is typed (``2.5`` a number, ``x`` a word), whose message names the range."""
+    if text.strip().lower() in ("none", "null"):
+        return _Given(None)
+    for kind in (int, float):
+        try:
+            return _Given(kind(text))
+        except ValueError:
+            pass
+    return _Given(text)
 
 
 def _slices(items: list[str]) -> dict:
