@@ -223,3 +223,22 @@ def test_bad_stop_after_failures_is_a_one_line_error_and_writes_nothing(tmp_path
         f"error: bad.yaml: naive.stop_after_failures must be an integer >= 1 or null, got {value!r}"
     ]
     assert not out.exists()
+
+
+def test_an_episode_logged_past_a_points_closing_is_refused(maps, tmp_path, capsys):
+    full, seq = maps
+    run = tmp_path / "edited"
+    run.mkdir()
+    for name in ("config.yaml", "run.json", "naive.jsonl"):
+        (run / name).write_bytes((seq / name).read_bytes())
+    points = _by_point(_episodes(seq))
+    i = next(i for i, o in points.items() if len(o) < REPEATS)  # a closed point
+    extra = next(
+        r for r in RunDir(full).log("naive").read() if (r["index"], r["rep"]) == (i, len(points[i]))
+    )
+    extra = {k: v for k, v in extra.items() if k != "identity"}  # the full map's, same seed
+    with open(run / "naive.jsonl", "a") as f:
+        f.write(json.dumps(extra) + "\n")
+    assert main(["naive", "--resume", str(run), *FAST]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"grid point {i}, repetition {len(points[i])} is logged after the point closed" in err

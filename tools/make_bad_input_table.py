@@ -140,25 +140,13 @@ CASES = [
     ("`--config` in Latin-1, not UTF-8", ["learn", "--config", "latin1.yaml"], None),
     ("`--config` of 2 MiB", ["learn", "--config", "big.yaml"], None),
     ("`naive --points ,`", ["naive", "--config", "study.yaml", "--points", ","], None),
-    (
-        "`naive --stop-after-failures 0`",
-        ["naive", "--config", "study.yaml", "--stop-after-failures", "0", *FAST],
-        None,
-    ),
-    (
-        "`naive --stop-after-failures -1`",
-        ["naive", "--config", "study.yaml", "--stop-after-failures", "-1", *FAST],
-        None,
-    ),
-    (
-        "`naive --stop-after-failures 2.5`",
-        ["naive", "--config", "study.yaml", "--stop-after-failures", "2.5", *FAST],
-        None,
-    ),
-    (
-        "`naive --stop-after-failures x`",
-        ["naive", "--config", "study.yaml", "--stop-after-failures", "x", *FAST],
-        None,
+    *(
+        (
+            f"`naive --stop-after-failures {v}`",
+            ["naive", "--config", "study.yaml", "--stop-after-failures", v, *FAST],
+            None,
+        )
+        for v in ("0", "-1", "2.5", "x")
     ),
     ("`replay --seed -1`", ["replay", "--params", "0", "0", "0", "--seed", "-1"], None),
     ("`replay --seed 2**63`", ["replay", "--params", "0", "0", "0", "--seed", str(2**63)], None),

@@ -20,7 +20,9 @@ checkpoint (``rule``) and recomputed from the log when it has none.
 
 **naive**, **resample** and **bandwidth** run independent episodes keyed by (grid point,
 repetition) or sample number; their rows are self-contained, so resuming just skips the
-keys already in the log.
+keys already in the log. A naive map with ``naive.stop_after_failures`` runs round after
+round (repetition r of the points still open); which points are open is a function of the
+logged outcomes (:func:`sequential_keys`), so it resumes the same way.
 """
 
 from __future__ import annotations
@@ -70,6 +72,11 @@ class Progress:
         if self.seen % 8 == 0:
             self.refresh()
         self.bar.update(1)
+
+    def set_total(self, n: int) -> None:
+        """The bar's end, when it moves (a naive map whose points close early)."""
+        self.bar.total = n
+        self.refresh()
 
     def set_candidates(self, n: int) -> None:
         self.candidates = n
@@ -576,13 +583,21 @@ def _run_sequential_naive(run: RunDir, cfg: StudyConfig, executor: Executor, pro
             outcomes = {k: bool(r["success"]) for k, r in have.items()}
             keys = sequential_keys(points, outcomes, repeats, k_stop)
             todo = [k for k in keys if k not in have]
-            bar.bar.total = _episodes_at_most(points, have.values(), repeats, k_stop)
-            run.set_stage("naive", status="running", samples=len(have), total=bar.bar.total)
+            at_most = _episodes_at_most(points, have.values(), repeats, k_stop)
+            bar.set_total(at_most)
+            run.set_stage("naive", status="running", samples=len(have), total=at_most)
             if not todo:
                 break
             _run_todo(log, todo, make, _point_rep_fields, executor, cfg.naive.batch_size, bar, have)
     finally:
         bar.close()
+    beyond = sorted(set(have) - set(keys))
+    if beyond:  # a row this map never asks for: another map's log, or an edited one
+        p, rep = beyond[0]
+        raise RunDirError(
+            f"{log.path}: grid point {p}, repetition {rep} is logged after the point closed"
+            f" at its failure {k_stop} (naive.stop_after_failures): not this map's episode"
+        )
     rows = [have[k] for k in keys]
     closed = naive_closed(rows, repeats, k_stop)
     reason = (
