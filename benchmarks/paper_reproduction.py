@@ -42,7 +42,12 @@ from pih_drake.learning.history import ROLLING_WINDOW, figure4_crossings, rollin
 from pih_drake.params import ParameterGrid
 from pih_drake.study.config import naive_points
 from pih_drake.study.rundir import RunDir, SampleLog
-from pih_drake.study.selection import closed_note, contour_membership, naive_summary
+from pih_drake.study.selection import (
+    closed_note,
+    closed_points,
+    contour_membership,
+    naive_summary,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -267,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     planned, k_stop = map_plan(args.map, grid)
     mapped = np.flatnonzero(n)
     print(f"# The paper's section 6.1 on the Drake cell\n\n## Reference map ({args.map.name})\n")
-    closed = int(np.sum((n < planned) & (n - k >= (k_stop or 0)))) if k_stop else 0
+    closed = int(closed_points(k, n, planned, k_stop).sum())
     print(
         f"{int(n.sum())} naive episodes over {len(mapped)} grid points, "
         f"{int(n[mapped].min()) if len(mapped) else 0}-{int(n.max())} per point"

@@ -19,7 +19,13 @@ from pih_drake.params import PARAM_NAMES
 from pih_drake.study import plots, provenance, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, ConfigError, StudyConfig
 from pih_drake.study.rundir import RunDir
-from pih_drake.study.selection import closed_note, contour_membership, naive_summary, ordinal
+from pih_drake.study.selection import (
+    closed_note,
+    closed_points,
+    contour_membership,
+    naive_summary,
+    ordinal,
+)
 from pih_drake.study.summary import (
     RunSummary,
     at_force_limit,
@@ -463,7 +469,9 @@ def _stop_text(cfg: StudyConfig, summ: dict) -> str:
     k_stop, repeats = cfg.naive.stop_after_failures, cfg.naive.repeats
     if k_stop is None:
         return ""
-    closed = [n for _p, _hw, n, k in summ.values() if n - k >= k_stop and n < repeats]
+    n = np.array([v[2] for v in summ.values()], int)
+    k = np.array([v[3] for v in summ.values()], int)
+    closed = n[closed_points(k, n, repeats, k_stop)].tolist()
     where = f" after {min(closed)}-{max(closed)} episodes" if closed else ""
     return (
         f"; a point is closed at its {ordinal(k_stop)} failure (naive.stop_after_failures):"

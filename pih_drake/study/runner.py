@@ -555,10 +555,13 @@ def _counts(rows) -> tuple[collections.Counter, collections.Counter]:
 
 def naive_closed(rows: list[dict], repeats: int, stop_after_failures: int | None) -> dict:
     """Points of a naive log closed before ``repeats`` episodes: index -> episodes it got."""
-    if stop_after_failures is None:
-        return {}
+    from pih_drake.study.selection import closed_points
+
     n, failures = _counts(rows)
-    return {i: n[i] for i in n if failures[i] >= stop_after_failures and n[i] < repeats}
+    idx = list(n)
+    ep = np.array([n[i] for i in idx], int)
+    shut = closed_points(ep - [failures[i] for i in idx], ep, repeats, stop_after_failures)
+    return {i: n[i] for i, c in zip(idx, shut) if c}
 
 
 def _episodes_at_most(points, rows, repeats: int, stop_after_failures: int) -> int:

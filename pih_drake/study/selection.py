@@ -183,6 +183,15 @@ def contour_membership(successes, episodes, repeats, level: float):
     return inside, decided
 
 
+def closed_points(successes, episodes, repeats, stop_after_failures: int | None) -> np.ndarray:
+    """Which points a map closed at their K-th failure, before all ``repeats`` episodes
+    (bool array like ``episodes``; all False for a map without ``stop_after_failures``)."""
+    k, n = np.asarray(successes, int), np.asarray(episodes, int)
+    if stop_after_failures is None:
+        return np.zeros(n.shape, bool)
+    return (n < np.asarray(repeats, int)) & (n - k >= stop_after_failures)
+
+
 def ordinal(k: int) -> str:
     """``1st``, ``2nd``, ``3rd``, ``4th`` ... ``11th``, ``21st``."""
     suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
