@@ -70,3 +70,45 @@ def test_reproduction_tables_come_from_the_map_and_the_studies(tmp_path, capsys)
         assert summary[f"fig4 {name}"]["simulations"] == 160
     assert (out / "paper_reproduction_map.png").stat().st_size > 5000
     assert (out / "paper_reproduction_fig4.png").stat().st_size > 5000
+
+
+def test_a_map_closing_points_at_their_2nd_failure_gives_the_full_maps_contours(tmp_path, capsys):
+    study = {
+        "iterations": 160,
+        "grid": {
+            "axes": [
+                {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 9},
+                {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 7},
+                {"name": "phi_deg", "lo": 0.0, "hi": 22.5, "steps": 3},
+            ]
+        },
+        "resample": {"candidates": 4, "repeats": 5, "mode": "fixed"},
+        "report": {"replays": False},
+        "naive": {"repeats": 20, "slices": {"phi_deg": [0.0, 11.25]}},
+    }
+    cfg = tmp_path / "study.yaml"
+    cfg.write_text(yaml.safe_dump(study))
+    assert main(["learn", "--config", str(cfg), "--out", str(tmp_path / "kde"), *FAST]) == 0
+    summaries = {}
+    for name, k in (("full", "none"), ("seq", "2")):
+        run = tmp_path / name
+        naive = ["naive", "--config", str(cfg), "--stop-after-failures", k]
+        assert main([*naive, "--out", str(run), *FAST]) == 0
+        out = tmp_path / f"docs-{name}"
+        args = ["--map", str(run), "--out", str(out), "--extra"]
+        for opt in ("--default", "--paper-method", "--wilson"):
+            args += [opt, str(tmp_path / "kde")]
+        assert PR.main(args) == 0
+        summaries[name] = json.loads((out / "paper_reproduction.json").read_text())
+    text = capsys.readouterr().out
+    full, seq = summaries["full"], summaries["seq"]
+    assert seq["map"]["episodes"] < full["map"]["episodes"] == 126 * 20
+    assert "points closed at failure 2 (naive.stop_after_failures)" in text
+    for phi in ("phi_0", "phi_11.25"):
+        for key in ("points", "ge95", "ge99", "undecided"):
+            assert seq["map"][phi][key] == full["map"][phi][key], (phi, key)
+        assert full["map"][phi]["undecided"] == 0
+    assert sum(full["map"][p]["ge95"] for p in ("phi_0", "phi_11.25")) > 0
+    table = "default study (online CV)"
+    for key in ("in95", "in99", "in99_on_map", "with_reference"):
+        assert seq[table][key] == full[table][key], key
