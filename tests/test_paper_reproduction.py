@@ -12,25 +12,28 @@ from pih_drake.study.rundir import RunDir
 FAST = ["--executor", "inline", "--no-progress", "--simulator", "surrogate"]
 
 
-def test_reproduction_tables_come_from_the_map_and_the_studies(tmp_path, capsys):
+def _study(tmp_path, repeats: int):
+    """A 9 x 7 x 3 surrogate study whose naive map is its phi = 0 and 11.25 deg slices."""
     cfg = tmp_path / "study.yaml"
-    cfg.write_text(
-        yaml.safe_dump(
-            {
-                "iterations": 160,
-                "grid": {
-                    "axes": [
-                        {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 9},
-                        {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 7},
-                        {"name": "phi_deg", "lo": 0.0, "hi": 22.5, "steps": 3},
-                    ]
-                },
-                "resample": {"candidates": 4, "repeats": 5, "mode": "fixed"},
-                "report": {"replays": False},
-                "naive": {"repeats": 1, "slices": {"phi_deg": [0.0, 11.25]}},
-            }
-        )
-    )
+    study = {
+        "iterations": 160,
+        "grid": {
+            "axes": [
+                {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 9},
+                {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 7},
+                {"name": "phi_deg", "lo": 0.0, "hi": 22.5, "steps": 3},
+            ]
+        },
+        "resample": {"candidates": 4, "repeats": 5, "mode": "fixed"},
+        "report": {"replays": False},
+        "naive": {"repeats": repeats, "slices": {"phi_deg": [0.0, 11.25]}},
+    }
+    cfg.write_text(yaml.safe_dump(study))
+    return cfg
+
+
+def test_reproduction_tables_come_from_the_map_and_the_studies(tmp_path, capsys):
+    cfg = _study(tmp_path, repeats=1)
     runs = {name: tmp_path / name for name in ("map", "kde")}
     assert main(["naive", "--config", str(cfg), "--out", str(runs["map"]), *FAST]) == 0
     kde = ["learn", "--config", str(cfg), "--bandwidth-selection", "fixed"]
@@ -73,21 +76,7 @@ def test_reproduction_tables_come_from_the_map_and_the_studies(tmp_path, capsys)
 
 
 def test_a_map_closing_points_at_their_2nd_failure_gives_the_full_maps_contours(tmp_path, capsys):
-    study = {
-        "iterations": 160,
-        "grid": {
-            "axes": [
-                {"name": "x_mm", "lo": -5.0, "hi": 5.0, "steps": 9},
-                {"name": "theta_deg", "lo": 0.0, "hi": 30.0, "steps": 7},
-                {"name": "phi_deg", "lo": 0.0, "hi": 22.5, "steps": 3},
-            ]
-        },
-        "resample": {"candidates": 4, "repeats": 5, "mode": "fixed"},
-        "report": {"replays": False},
-        "naive": {"repeats": 20, "slices": {"phi_deg": [0.0, 11.25]}},
-    }
-    cfg = tmp_path / "study.yaml"
-    cfg.write_text(yaml.safe_dump(study))
+    cfg = _study(tmp_path, repeats=20)
     assert main(["learn", "--config", str(cfg), "--out", str(tmp_path / "kde"), *FAST]) == 0
     summaries = {}
     for name, k in (("full", "none"), ("seq", "2")):

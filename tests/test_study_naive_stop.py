@@ -137,6 +137,14 @@ def csv_rows(run: Path):
         yield int(v["n"]), int(v["successes"])
 
 
+def _copy_run(src: Path, dst: Path) -> Path:
+    """A copy of naive run ``src`` (its config, run.json and log) at ``dst``."""
+    dst.mkdir()
+    for name in ("config.yaml", "run.json", "naive.jsonl"):
+        (dst / name).write_bytes((src / name).read_bytes())
+    return dst
+
+
 def _canonical(run: Path) -> list:
     return sorted(_episodes(run).items())
 
@@ -144,10 +152,7 @@ def _canonical(run: Path) -> list:
 @pytest.mark.parametrize("cut", [5, 170, 400])  # in round 0, just after it, in a later round
 def test_a_cut_sequential_map_resumes_to_the_same_log(maps, tmp_path, cut):
     _full, seq = maps
-    run = tmp_path / "cut"
-    run.mkdir()
-    for name in ("config.yaml", "run.json", "naive.jsonl"):
-        (run / name).write_bytes((seq / name).read_bytes())
+    run = _copy_run(seq, tmp_path / "cut")
     lines = (run / "naive.jsonl").read_bytes().splitlines(keepends=True)
     assert cut < len(lines)
     (run / "naive.jsonl").write_bytes(b"".join(lines[:cut]) + b'{"sample": 9, "ind')  # torn
@@ -227,10 +232,7 @@ def test_bad_stop_after_failures_is_a_one_line_error_and_writes_nothing(tmp_path
 
 def test_an_episode_logged_past_a_points_closing_is_refused(maps, tmp_path, capsys):
     full, seq = maps
-    run = tmp_path / "edited"
-    run.mkdir()
-    for name in ("config.yaml", "run.json", "naive.jsonl"):
-        (run / name).write_bytes((seq / name).read_bytes())
+    run = _copy_run(seq, tmp_path / "edited")
     points = _by_point(_episodes(seq))
     i = next(i for i, o in points.items() if len(o) < REPEATS)  # a closed point
     extra = next(
