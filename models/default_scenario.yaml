@@ -37,25 +37,32 @@ gripper:
 contact:
   model: hydroelastic_with_fallback
   # SAP-family solver with the lagged (Hunt-Crossley) approximation: with a margin, plain
-  # "sap" stops the pipe short of surfaces it should slide past (docs/simulation.md).
+  # "sap" stopped the pipe short of surfaces it should slide past (docs/simulation.md).
   discrete_approximation: lagged
   pipe:                   # compliant hydroelastic
-    hydroelastic_modulus_Pa: 1.0e+11   # ~ Young's modulus of brass: micrometre penetrations
+    # Not a Young's modulus: the pressure field's value at the pipe's axis (it rises from 0
+    # at the surface), i.e. a stiffness of E / radius per unit of penetration depth, chosen so
+    # that penetrations stay at micrometres and square edges act square (docs/simulation.md).
+    hydroelastic_modulus_Pa: 1.0e+11
     resolution_hint_m: 0.001           # ~38-gon section: radius error 0.02 mm << clearance
     hunt_crossley_dissipation_s_m: 5.0
-    margin_m: 1.0e-4                   # >= one step of travel at the path speeds
+    # No margin: a margin makes the square edges act as a chamfer of its size and moves the
+    # success region (docs/simulation.md); at margin 0 the step must be 1 ms (sim.time_step_s).
+    margin_m: 0.0
     mu_static: 0.3
     mu_dynamic: 0.3
   fitting:                # rigid hydroelastic (hydroelastic_modulus_Pa: null)
     hydroelastic_modulus_Pa: null
     resolution_hint_m: null
     hunt_crossley_dissipation_s_m: 5.0
-    margin_m: 1.0e-4
+    margin_m: 0.0
     mu_static: 0.3
     mu_dynamic: 0.3
   point_stiffness_N_m: 1.0e+5
 sim:
-  time_step_s: 0.002
+  # 1 ms: at margin 0, 2 ms lets a step of travel overshoot into the entry edge
+  # (docs/simulation.md, "Contact model and calibration").
+  time_step_s: 0.001
   gravity_compensation: true
 models:
   directives: cell.dmd.yaml

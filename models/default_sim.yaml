@@ -13,10 +13,11 @@ motion: null              # null: models/default_motion.yaml (trajectory timing)
 record_fps: 30.0          # frame rate of Meshcat replays
 # Cheaper episodes with the same outcomes (docs/simulation.md, "Speed"; benchmarks/bench_fidelity.py):
 start_clearance_m: 0.0005 # skip the free approach: start where this pipe (its actual grasp offset)
-                          #   inflated by 0.5 mm (> both 0.1 mm contact margins) could first touch
+                          #   inflated by 0.5 mm (> the scenario's contact margins) could first touch
 early_success_depth_m: 0.0005 # certain once the whole end face is 0.5 mm past the entry face,
                               #   inside the bore, while the arm keeps up (in any movement; no
                               #   failure of the 1260 fidelity pairs got its whole end face
-                              #   more than 0.028 mm past it, and no force-free overlap of the
-                              #   contact model measured over 0.066 mm)
+                              #   more than 0.028 mm past it, measured with the earlier
+                              #   0.1 mm margins at 2 ms; their force-free overlaps of up to
+                              #   0.066 mm came from the margin band's negative pressure)
 penetration_every: 10     # the penetration diagnostic (a Python loop) every 10th step

@@ -6,13 +6,15 @@ of +-0.49 mm". The pipe is displaced in the gripper along its own two axes perpe
 length (x_P and y_P of the end-face frame P), each offset drawn independently and redrawn while
 its magnitude exceeds a bound. Two readings of that bound are named (``RULES``):
 
-- ``per_axis_sigma`` (the paper's reading, read literally): each axis is redrawn while
-  |offset| > ``bound_sigma`` x sigma; with ``bound_sigma`` = 1 the largest offset per axis is
-  0.35 mm and the largest radial offset sqrt(2) x 0.35 = 0.495 mm, the paper's "+-0.49 mm".
-  About 5 % of the episodes are then displaced radially by more than the 0.4 mm clearance.
-- ``per_axis_mm`` (what every pih_drake run so far used, and still the default): each axis is
-  redrawn while |offset| > ``max_mm`` = 0.49 mm, reading "+-0.49 mm" as the per-axis bound; the
-  radial offset then reaches 0.69 mm and about 32 % of the episodes exceed the clearance.
+- ``per_axis_sigma`` (the default, ``DEFAULT_RULE``: the paper's sentence read literally): each
+  axis is redrawn while |offset| > ``bound_sigma`` x sigma; with ``bound_sigma`` = 1 the largest
+  offset per axis is 0.35 mm and the largest radial offset sqrt(2) x 0.35 = 0.495 mm, which is
+  the paper's "maximum translation of +-0.49 mm" read as the radial maximum. About 5 % of the
+  episodes are then displaced radially by more than the 0.4 mm clearance.
+- ``per_axis_mm`` (the rule of every pih_drake run made before the default changed, kept by
+  name): each axis is redrawn while |offset| > ``max_mm`` = 0.49 mm, reading "+-0.49 mm" as the
+  per-axis bound; the radial offset then reaches 0.69 mm, further than the paper says, and
+  about 32 % of the episodes exceed the clearance.
 
 The draw comes from a generator seeded by the episode's seed alone, so (parameters, seed) fixes
 the episode; both rules draw the same stream, only the bound differs.
@@ -33,9 +35,10 @@ SIGMA_MM = 0.35
 MAX_MM = 0.49
 #: Bound of rule ``per_axis_sigma`` in standard deviations (the paper's "one standard deviation").
 BOUND_SIGMA = 1.0
-#: The truncation rules, the default first (docs/simulation.md says why it is the default).
+#: The truncation rules (docs/simulation.md, "The grasp perturbation").
 RULES = ("per_axis_mm", "per_axis_sigma")
-DEFAULT_RULE = RULES[0]
+#: The rule of a study or an episode that names none: the paper's reading.
+DEFAULT_RULE = "per_axis_sigma"
 
 
 def truncation_mm(
@@ -77,14 +80,15 @@ class GraspPerturbation:
 def truncated_normal(
     rng: np.random.Generator,
     sigma: float = SIGMA_MM,
-    limit: float = MAX_MM,
+    limit: float | None = None,
     size: int | tuple[int, ...] | None = None,
 ) -> float | np.ndarray:
     """Draws of N(0, sigma), each redrawn while its magnitude exceeds ``limit`` (rejection).
 
     Args:
         rng: the generator (its stream fixes the draws).
-        sigma, limit: standard deviation and truncation, in the caller's unit.
+        sigma, limit: standard deviation and truncation, in the caller's unit; ``limit``
+            ``None`` is the default rule's bound, ``BOUND_SIGMA`` x ``sigma``.
         size: ``None`` for one float, else the shape of the array returned. The draws are
             taken in array order and only the rejected entries are redrawn, so one draw of
             ``size=None`` consumes the stream as ``size=1`` does.
@@ -92,6 +96,8 @@ def truncated_normal(
     Raises:
         ValueError: sigma or limit not positive (a non-positive limit would never accept).
     """
+    if limit is None:
+        limit = truncation_mm(DEFAULT_RULE, sigma)
     if not (sigma > 0 and limit > 0):
         raise ValueError(f"sigma and limit must be > 0, got sigma={sigma!r}, limit={limit!r}")
     out = rng.normal(0.0, sigma, size=1 if size is None else size)
@@ -103,7 +109,7 @@ def truncated_normal(
 
 
 def sample_perturbation(
-    seed: int, sigma_mm: float = SIGMA_MM, max_mm: float = MAX_MM
+    seed: int, sigma_mm: float = SIGMA_MM, max_mm: float | None = None
 ) -> GraspPerturbation:
     """The grasp perturbation of the episode with this seed.
 
@@ -111,7 +117,7 @@ def sample_perturbation(
         seed: non-negative integer; the same seed always gives the same perturbation.
         sigma_mm: standard deviation of each offset.
         max_mm: largest accepted magnitude of each offset (the bound of either rule,
-            :func:`truncation_mm`).
+            :func:`truncation_mm`); ``None`` is ``DEFAULT_RULE``'s, one ``sigma_mm``.
 
     Raises:
         ValueError: seed is not a non-negative integer.

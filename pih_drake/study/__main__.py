@@ -297,6 +297,9 @@ def _new_or_resumed(args, kind: str):
             cfg = config_from_data(data, where="--resume")
         except ConfigError as e:
             raise ConfigError(f"{e}{_flag_for(str(e), overrides)}") from None
+        from pih_drake.study.provenance import check_resumable
+
+        check_resumable(run.read_meta(), cfg, f"--resume {run.path}")
         if kind == "learn" and args.iterations is not None:
             done = len(run.log("learn").read())
             if args.iterations < done:
@@ -483,6 +486,7 @@ def _resample_locked(args, argv, run, cfg) -> int:
     from pih_drake.study import finish
     from pih_drake.study.config import apply_overrides, config_from_data, dump
     from pih_drake.study.executors import make_executor
+    from pih_drake.study.provenance import check_resumable
 
     if run.kind != "learn":
         raise ConfigError(
@@ -507,6 +511,7 @@ def _resample_locked(args, argv, run, cfg) -> int:
         cfg = config_from_data(apply_overrides(dump(cfg), ov), where="resample")
     except ConfigError as e:
         raise ConfigError(f"{e}{_flag_for(str(e), ov)}") from None
+    check_resumable(run.read_meta(), cfg, f"resample {run.path}")
     executor = make_executor(cfg)
     try:
         _write_config(run, cfg)  # the re-sampling settings now in force (report reads them)
@@ -575,6 +580,8 @@ def cmd_replay(args, argv) -> int:
         return EXIT_OK
 
     run, cfg = _open_run(args, args.run_dir)
+    if not args.compare:
+        _replay_notes(run, cfg)
     if args.compare or not args.out:  # writes into the run directory
         run.lock()
     try:
@@ -587,6 +594,16 @@ def cmd_replay(args, argv) -> int:
     for f in files:
         print(f, file=sys.stderr)
     return EXIT_OK
+
+
+def _replay_notes(run, cfg) -> None:
+    """What a run's replays are simulated with: its perturbation, and today's physics if the
+    run's were other (a replay only shows an episode; it is not added to the run)."""
+    from pih_drake.study.provenance import physics_changes
+
+    print(f"perturbation: {cfg.simulator.perturbation.describe()}", file=sys.stderr)
+    for change in physics_changes(run.read_meta(), cfg):
+        print(f"note: {change}; the replays show this installation's", file=sys.stderr)
 
 
 def cmd_export(args, argv) -> int:

@@ -36,7 +36,13 @@ from pih_drake.learning.racing import RaceSettings
 from pih_drake.learning.stopping import StopConfig
 from pih_drake.params import PAPER_Y_MM, PARAM_NAMES, GridAxis, ParameterError, ParameterGrid
 from pih_drake.resources import STUDIES_DIR
-from pih_drake.sim.perturbation import BOUND_SIGMA, MAX_MM, SIGMA_MM, truncation_mm
+from pih_drake.sim.perturbation import (
+    BOUND_SIGMA,
+    DEFAULT_RULE,
+    MAX_MM,
+    SIGMA_MM,
+    truncation_mm,
+)
 from pih_drake.sim.settings import ForceLimitN, load_sim_settings
 
 PAPER_STUDY = STUDIES_DIR / "paper.yaml"
@@ -191,44 +197,46 @@ class PerturbationConfig:
 
     Attributes:
         sigma_mm: standard deviation of each offset, mm (0: no perturbation).
-        rule: ``per_axis_mm`` (bound ``max_mm``; radial offsets up to sqrt(2) x 0.49 = 0.69
-            mm) or ``per_axis_sigma`` (bound ``bound_sigma`` x ``sigma_mm``, the paper's
-            reading: radial offsets up to 0.495 mm). null: ``per_axis_mm``, the rule of every
-            run made before this field existed, so that an old run's stored config keeps the
-            rule it ran with.
+        rule: ``per_axis_sigma`` (the default, the paper's reading: bound ``bound_sigma`` x
+            ``sigma_mm``, radial offsets up to sqrt(2) x 0.35 = 0.495 mm) or ``per_axis_mm``
+            (bound ``max_mm``: radial offsets up to sqrt(2) x 0.49 = 0.69 mm; the rule of every
+            run made before the default changed). A run's stored config that names no rule
+            ran with ``per_axis_mm`` and is read so (``pih_drake.study.rundir.legacy_defaults``).
         max_mm: the per-axis bound of ``per_axis_mm``, mm.
         bound_sigma: the bound of ``per_axis_sigma`` in standard deviations (null: 1, the
-            paper's "one standard deviation").
+            paper's "one standard deviation"; a run's resolved config names it).
     """
 
     sigma_mm: Annotated[float, between(0, 5)] = SIGMA_MM
-    rule: Literal["per_axis_mm", "per_axis_sigma"] | None = None
+    rule: Literal["per_axis_mm", "per_axis_sigma"] = DEFAULT_RULE
     max_mm: Annotated[float, between(0, 5, lo_open=True)] = MAX_MM
     bound_sigma: Annotated[float | None, between(0, 10, lo_open=True, null=True)] = None
 
     def __post_init__(self) -> None:
-        sigma_rule = self.resolved_rule == "per_axis_sigma"
+        sigma_rule = self.rule == "per_axis_sigma"
         _require(
             sigma_rule or self.bound_sigma is None,
             "simulator.perturbation.bound_sigma applies to rule per_axis_sigma only "
-            f"(rule is {self.resolved_rule})",
+            f"(rule is {self.rule})",
         )
         _require(
             not sigma_rule or self.max_mm == MAX_MM,
             "simulator.perturbation.max_mm applies to rule per_axis_mm only (rule is "
-            "per_axis_sigma: its bound is bound_sigma x sigma_mm)",
+            "per_axis_sigma, the default: its bound is bound_sigma x sigma_mm; set rule:"
+            " per_axis_mm for a bound in mm)",
         )
-
-    @property
-    def resolved_rule(self) -> str:
-        """The truncation rule; null is ``per_axis_mm`` (what runs before the field used)."""
-        return self.rule or "per_axis_mm"
 
     @property
     def limit_mm(self) -> float:
         """The per-axis bound of the rule, mm (``pih_drake.sim.perturbation.truncation_mm``)."""
         k = BOUND_SIGMA if self.bound_sigma is None else self.bound_sigma
-        return truncation_mm(self.resolved_rule, self.sigma_mm, self.max_mm, k)
+        return truncation_mm(self.rule, self.sigma_mm, self.max_mm, k)
+
+    def resolved(self) -> PerturbationConfig:
+        """This block with its bound named (``bound_sigma`` of rule ``per_axis_sigma``)."""
+        if self.rule == "per_axis_sigma" and self.bound_sigma is None:
+            return replace(self, bound_sigma=BOUND_SIGMA)
+        return self
 
     def describe(self) -> str:
         """One phrase for reports: the distribution, the rule and its bound."""
@@ -236,12 +244,12 @@ class PerturbationConfig:
             return "none"
         bound = (
             f"{self.max_mm:g} mm"
-            if self.resolved_rule == "per_axis_mm"
+            if self.rule == "per_axis_mm"
             else f"{self.limit_mm / self.sigma_mm:g} sigma = {self.limit_mm:g} mm"
         )
         return (
             f"N(0, {self.sigma_mm:g} mm) per axis, redrawn beyond {bound} "
-            f"(rule {self.resolved_rule}; radial offsets up to {math.sqrt(2) * self.limit_mm:.3f} mm)"
+            f"(rule {self.rule}; radial offsets up to {math.sqrt(2) * self.limit_mm:.3f} mm)"
         )
 
 
@@ -562,12 +570,13 @@ def load_study(path: str | Path | None = None, overrides: dict | None = None) ->
 
 
 def resolve(cfg: StudyConfig) -> StudyConfig:
-    """Freeze the choices made at start: bandwidth selection, batch size, absolute paths."""
+    """Freeze the choices made at start: bandwidth selection, batch size, absolute paths,
+    the perturbation's bound."""
     learner = replace(cfg.learner, bandwidth_selection=cfg.learner.resolved_bandwidth_selection)
     if learner.batch_size is None:
         size = len(cfg.grid.build())
         learner = replace(learner, batch_size=min(2 * cfg.execution.workers, size))
-    sim = cfg.simulator
+    sim = replace(cfg.simulator, perturbation=cfg.simulator.perturbation.resolved())
     if sim.scenario is not None:
         sim = replace(sim, scenario=str(Path(sim.scenario).resolve()))
     return replace(cfg, learner=learner, simulator=sim)

@@ -9,6 +9,7 @@ are, and which run and grid point they come from).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from pih_drake.config import ConfigError
 from pih_drake.params import ActionParams
@@ -16,8 +17,8 @@ from pih_drake.params import ActionParams
 
 def chosen_params(
     run_dir: str | Path, accept_unverified: bool = False
-) -> tuple[ActionParams, str | None, dict]:
-    """The chosen parameter set of a learn run, its scenario, and its table row."""
+) -> tuple[ActionParams, Any, dict]:
+    """The chosen parameter set of a learn run, its ``simulator`` config, and its table row."""
     from pih_drake.study.rundir import RunDir
     from pih_drake.study.summary import summarize
 
@@ -29,7 +30,7 @@ def chosen_params(
         raise ConfigError(f"RUN_DIR: {run_dir} has no simulations yet")
     if s.chosen is None:
         raise ConfigError(f"RUN_DIR: {run_dir} has no candidates yet")
-    return s.grid.params(s.chosen["index"]), cfg.simulator.scenario, s.chosen
+    return s.grid.params(s.chosen["index"]), cfg.simulator, s.chosen
 
 
 def export(args, run_dir: str | Path | None = None) -> int:
@@ -47,7 +48,7 @@ def export(args, run_dir: str | Path | None = None) -> int:
         return exporter.run(args)
     from pih_drake.study.rundir import RunDir
 
-    params, run_scenario, chosen = chosen_params(
+    params, run_sim, chosen = chosen_params(
         run_dir, accept_unverified=getattr(args, "accept_unverified", False)
     )
     info = {
@@ -56,7 +57,12 @@ def export(args, run_dir: str | Path | None = None) -> int:
         "resampled_success": chosen["mean"] if chosen["n"] else None,
         "resampled_ci": chosen["ci"] if chosen["n"] else None,
         "resampled_n": chosen["n"],
+        "perturbation": run_sim.perturbation.describe(),  # what the success rate was under
     }
     return exporter.run(
-        args, params=params, scenario=run_scenario, folder=RunDir(run_dir).file("export"), info=info
+        args,
+        params=params,
+        scenario=run_sim.scenario,
+        folder=RunDir(run_dir).file("export"),
+        info=info,
     )

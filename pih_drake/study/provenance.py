@@ -13,6 +13,11 @@ Recorded when a run directory is created (``RunDir.create``):
   (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a glance. With the
   surrogate backend they are the physics of the run's replays only.
 
+A Drake run's episodes go on (``--resume``, ``resample``) only on the physics they ran with
+(:func:`check_resumable`): a run whose recorded scenario or simulator settings differ from
+what this installation resolves for it (a changed default cell among them), or that recorded
+none, is refused in one line.
+
 Runs created before provenance was recorded have none; ``report`` says so in one line. The
 runs committed under docs/runs/ were given theirs afterwards from git history (the last
 commit before each run's first session, its dirtiness unknown, the scenario and settings that
@@ -29,6 +34,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pih_drake
+from pih_drake.config import ConfigError, short_repr
 
 #: The folder holding the ``pih_drake`` package: a git checkout when it has ``.git``.
 SOURCE_ROOT = Path(pih_drake.__file__).resolve().parent.parent
@@ -153,21 +159,67 @@ def describe(meta: dict) -> list[str]:
 
 def physics_changes(meta: dict, cfg) -> list[str]:
     """What differs between a run's recorded scenario and simulator settings and those this
-    process would use for it (a resumed run then mixes two physics); empty if nothing does
-    or nothing was recorded."""
+    process would use for it (a resumed run then mixes two physics), each with its first
+    differing field when the run recorded them whole; empty if nothing does or nothing was
+    recorded."""
+    from pih_drake.study.rundir import first_difference
+
     prov = meta.get("provenance")
     if not isinstance(prov, dict):
         return []
     now = run_provenance(cfg)
-    return [
-        f"the {what} differ from the run's (sha256 {prov.get(key, '?')[:12]} when it started,"
-        f" now {now[key][:12]})"
-        for what, key in (
-            ("resolved scenario", "scenario_sha256"),
-            ("simulator settings", "sim_settings_sha256"),
+    changes = []
+    for what, key in (("resolved scenario", "scenario"), ("simulator settings", "sim_settings")):
+        sha = f"{key}_sha256"
+        if prov.get(sha) == now[sha]:
+            continue
+        diff = (
+            first_difference(prov.get(key), now[key]) if isinstance(prov.get(key), dict) else None
         )
-        if prov.get(key) != now[key]
-    ]
+        first = (
+            f"; first {diff[0]}: {short_repr(diff[1])} then, now {short_repr(diff[2])}"
+            if diff
+            else ""
+        )
+        changes.append(
+            f"the {what} differ from the run's (sha256 {str(prov.get(sha, '?'))[:12]} when it"
+            f" started, now {now[sha][:12]}{first})"
+        )
+    return changes
+
+
+def resume_refusal(meta: dict, cfg) -> str | None:
+    """Why a Drake run's episodes cannot go on here on the physics they ran with, or None.
+
+    A run keeps its physics as it keeps its config: continuing it with another scenario or
+    other simulator settings (a changed default cell among them: ``simulator.scenario: null``
+    is the default cell of the run's day) would mix two physics in one answer. With the
+    surrogate backend the scenario is the replays' only, and nothing is refused.
+    """
+    if cfg.simulator.backend != "drake":
+        return None
+    prov = meta.get("provenance")
+    if not isinstance(prov, dict) or "scenario_sha256" not in prov:
+        return (
+            "the run recorded no scenario and simulator settings (it predates provenance), so"
+            " its physics cannot be checked"
+        )
+    changes = physics_changes(meta, cfg)
+    return changes[0] if changes else None
+
+
+def check_resumable(meta: dict, cfg, where: str) -> None:
+    """Refuse to add episodes to a Drake run whose physics this installation does not repeat.
+
+    Raises:
+        ConfigError: one line, the reason (:func:`resume_refusal`).
+    """
+    why = resume_refusal(meta, cfg)
+    if why is not None:
+        raise ConfigError(
+            f"{where}: {why}; a run keeps its physics (continue it with the pih_drake that"
+            " started it, or start a new run)"
+        )
 
 
 __all__ = [
@@ -176,7 +228,9 @@ __all__ = [
     "describe",
     "describe_code",
     "git_state",
+    "check_resumable",
     "physics_changes",
+    "resume_refusal",
     "run_provenance",
     "sha256_of",
 ]

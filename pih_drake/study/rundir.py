@@ -302,6 +302,33 @@ def config_identity(cfg: StudyConfig) -> dict:
     return json.loads(json.dumps(_json_safe(data)))
 
 
+def legacy_defaults(data: dict) -> dict:
+    """A run's stored config (or identity) with what a field's absence meant when it ran.
+
+    A run resolved before an option existed, or before its default changed, stored no value
+    (or null) for it: it learned with the paper's fixed bandwidth, re-sampled the paper's
+    fixed way, learned its whole ``iterations`` and drew its perturbation with rule
+    ``per_axis_mm``. Filling these in keeps an old run what it was, whatever today's
+    defaults are. Changes ``data`` in place and returns it.
+    """
+    if isinstance(data.get("learner"), dict):
+        data["learner"].setdefault("bandwidth_selection", "fixed")
+    if isinstance(data.get("resample"), dict):
+        data["resample"].setdefault("mode", "fixed")
+    data.setdefault("learn", {"stop": {"kind": "iterations"}})
+    sim = data.get("simulator")
+    pert = sim.get("perturbation") if isinstance(sim, dict) else None
+    if isinstance(pert, dict) and pert.get("rule") is None:
+        pert["rule"] = "per_axis_mm"  # the only rule before the field (then null) existed
+    return data
+
+
+def _as_read(identity: dict) -> dict:
+    """A stored identity as the run's config is read now (:func:`legacy_defaults`)."""
+    data = legacy_defaults(json.loads(json.dumps(identity)))
+    return {k: v for k, v in data.items() if k not in MUTABLE_FIELDS}
+
+
 def config_hash(identity: dict) -> str:
     """sha256 of the canonical JSON of a :func:`config_identity`."""
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
@@ -440,15 +467,7 @@ class RunDir:
             raise ConfigError(
                 f"{p / cls.CONFIG}: the run's resolved config is empty or not a mapping"
             )
-        if isinstance(data.get("learner"), dict):
-            # runs resolved before the option existed learned with the paper's fixed bandwidth
-            data["learner"].setdefault("bandwidth_selection", "fixed")
-        if isinstance(data.get("resample"), dict):
-            # and re-sampled the paper's fixed way
-            data["resample"].setdefault("mode", "fixed")
-        # and learned their whole ``iterations`` (no stopping rule)
-        data.setdefault("learn", {"stop": {"kind": "iterations"}})
-        cfg = config_from_data(data, where=str(p / cls.CONFIG))
+        cfg = config_from_data(legacy_defaults(data), where=str(p / cls.CONFIG))
         if meta.get("config_sha256") is None and not accept_unverified:
             raise ConfigError(
                 f"{p / cls.META}: no config_sha256, so {cls.CONFIG} cannot be checked against the"
@@ -475,7 +494,8 @@ class RunDir:
         A run written before the hash existed is not checked (:meth:`open` reads it only
         with ``accept_unverified``). A field that a later version
         added, absent from the run's stored identity and null in the config now (an option that
-        is off), is no change: runs keep working across upgrades.
+        is off), is no change, and neither is one that :func:`legacy_defaults` fills in with
+        what its absence meant: runs keep working across upgrades.
 
         Raises:
             ConfigError: one line naming the first differing field.
@@ -487,7 +507,7 @@ class RunDir:
             return
         old = meta.get("config_identity")
         intact = isinstance(old, dict) and config_hash(old) == stored
-        diff = first_difference(old, identity) if isinstance(old, dict) else None
+        diff = first_difference(_as_read(old), identity) if intact else None
         if intact and diff is None:
             return  # only fields added since, all null
         if diff is None or not intact:

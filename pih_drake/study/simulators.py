@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pih_drake.params import PARAM_NAMES, ActionParams
-from pih_drake.sim.perturbation import MAX_MM, SIGMA_MM
+from pih_drake.sim.perturbation import DEFAULT_RULE, SIGMA_MM, truncation_mm
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class SimSpec:
         scenario: scenario YAML path (drake; ``None`` = default cell).
         sigma_mm: perturbation standard deviation.
         max_mm: per-axis perturbation bound, mm (of the study's rule:
-            ``PerturbationConfig.limit_mm``).
+            ``PerturbationConfig.limit_mm``; default: the default rule's, 0.35 mm).
         cost_s: busy CPU time added per episode (surrogate only; emulates a real simulator).
         force_limit_N: the protective stop's limit (drake; ``None``: the sim settings').
     """
@@ -48,7 +48,7 @@ class SimSpec:
     backend: str = "surrogate"
     scenario: str | None = None
     sigma_mm: float = SIGMA_MM
-    max_mm: float = MAX_MM
+    max_mm: float = truncation_mm(DEFAULT_RULE, SIGMA_MM)
     cost_s: float = 0.0
     force_limit_N: float | None = None
 
@@ -144,8 +144,8 @@ class DrakeBackend:
     """``pih_drake.sim.runner.EpisodeRunner``, built once per process.
 
     The grasp perturbation is drawn here from the episode seed with the study's sigma and
-    truncation (``pih_drake.sim.perturbation.sample_perturbation``, the runner's own draw for
-    the paper's values), so a study can change the perturbation without a new scenario.
+    truncation (``pih_drake.sim.perturbation.sample_perturbation``; the runner's own draw is
+    that of the default rule), so a study can change the perturbation without a new scenario.
     """
 
     def __init__(self, spec: SimSpec):

@@ -28,6 +28,7 @@ def status_lines(run: RunDir, cfg: StudyConfig) -> list[str]:
     lines = [
         f"run: {run.path} ({cfg.name}, learn {stage.get('status', 'not started')},"
         f" {n} learning simulations of at most {loop.cap})",
+        f"perturbation: {cfg.simulator.perturbation.describe()}",
         f"stopping rule: learn.stop.kind {stop.kind}"
         + (
             f" (floor {stop.floor}, a check every {stop.every}, top {stop.top} over"
