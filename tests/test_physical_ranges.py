@@ -34,7 +34,7 @@ def test_a_scenario_number_outside_its_physical_range_is_one_line(data, needle):
 
 def test_the_default_cell_is_inside_every_range():
     sc = scenario_from_data(None)
-    assert sc.sim.time_step_s == 0.002 and sc.pipe.radius_m == 0.006
+    assert sc.sim.time_step_s == 0.001 and sc.pipe.radius_m == 0.006
 
 
 def test_a_bad_scenario_given_to_export_is_exit_2_and_writes_nothing(tmp_path, capsys):

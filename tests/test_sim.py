@@ -59,7 +59,8 @@ def test_same_params_and_seed_give_identical_results_also_after_other_episodes(r
     runner.run(STRAIGHT, seed=8)
     later = runner.run(p, seed=5)
     assert first.outcome_key() == again.outcome_key() == later.outcome_key()
-    assert first.perturbation == sample_perturbation(5)
+    # the runner's own draw is the default rule's: one sigma per axis
+    assert first.perturbation == sample_perturbation(5) == sample_perturbation(5, 0.35, 0.35)
     other = runner.run(p, seed=6)
     assert other.perturbation != first.perturbation
 

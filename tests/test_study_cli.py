@@ -173,7 +173,8 @@ def test_defaults_are_the_paper_study():
     assert cfg.learner.bandwidth == (0.20, 0.93, 8.18)
     assert len(cfg.grid.build()) == 4025
     assert (cfg.resample.candidates, cfg.resample.repeats) == (10, 500)
-    assert (cfg.simulator.perturbation.sigma_mm, cfg.simulator.perturbation.max_mm) == (0.35, 0.49)
+    pert = cfg.simulator.perturbation
+    assert (pert.sigma_mm, pert.rule, pert.limit_mm) == (0.35, "per_axis_sigma", 0.35)
 
 
 def test_overrides_are_typed_like_file_values():

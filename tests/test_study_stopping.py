@@ -44,7 +44,11 @@ def _learn_stage(run: Path) -> dict:
 
 
 def test_fixed_budget_reproduces_the_learn_log_of_before_the_rule(tmp_path):
-    run = learn_run(tmp_path, iterations=300, learn={"stop": {"kind": "iterations"}})
+    # with the perturbation of before the rule too (the default then): the log is that run's
+    before = {"backend": "surrogate", "perturbation": {"rule": "per_axis_mm"}}
+    run = learn_run(
+        tmp_path, iterations=300, learn={"stop": {"kind": "iterations"}}, simulator=before
+    )
     assert len(_rows(run)) == 300
     assert _log_digest(run) == FIXED_BUDGET_LOG_SHA256
     stage = _learn_stage(run)

@@ -359,7 +359,19 @@ CASES = [
     ),
     # an empty config
     ("`learn --config` an empty file", ["learn", "--config", "empty.yaml"], None),
+    # a Drake run of the earlier default cell (0.1 mm margins at 2 ms): not continued on today's
+    (
+        "`learn --resume` of docs/runs/paper (a Drake run of the earlier default cell)",
+        ["learn", "--resume", "run", *FAST],
+        lambda r: _old_drake_run(r),
+    ),
 ]
+
+
+def _old_drake_run(run: Path) -> None:
+    shutil.rmtree(run)
+    keep = shutil.ignore_patterns("replays", "*.png", "*.html")
+    shutil.copytree(ROOT / "docs" / "runs" / "paper", run, ignore=keep)
 
 
 def _scratch(tmp: Path) -> None:

@@ -169,7 +169,10 @@ def physics_changes(meta: dict, cfg) -> list[str]:
         return []
     now = run_provenance(cfg)
     changes = []
-    for what, key in (("resolved scenario", "scenario"), ("simulator settings", "sim_settings")):
+    for what, key in (
+        ("resolved scenario differs", "scenario"),
+        ("simulator settings differ", "sim_settings"),
+    ):
         sha = f"{key}_sha256"
         if prov.get(sha) == now[sha]:
             continue
@@ -182,7 +185,7 @@ def physics_changes(meta: dict, cfg) -> list[str]:
             else ""
         )
         changes.append(
-            f"the {what} differ from the run's (sha256 {str(prov.get(sha, '?'))[:12]} when it"
+            f"the {what} from the run's (sha256 {str(prov.get(sha, '?'))[:12]} when it"
             f" started, now {now[sha][:12]}{first})"
         )
     return changes
