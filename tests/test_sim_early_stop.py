@@ -4,7 +4,9 @@ tests/data/early_stop_pairs.csv holds the four failures of benchmarks/bench_fide
 pairs whose whole end face got farthest past the entry face (<= 0.055 mm; the early rule calls
 a success at 0.5 mm), two successes, and an episode whose first contact lies off the x_H-z_H
 section (the bore's sides), which a section-only start search skipped past; ``full_episode``
-is their outcome with the whole episode simulated.
+is their outcome with the whole episode simulated. They were selected under the earlier
+perturbation rule, ``per_axis_mm`` (0.49 mm per axis), which is what displaces their pipes that
+far: their episodes are run with it (``PAIR_RULE``), with today's contact.
 """
 
 import csv
@@ -18,6 +20,14 @@ from pih_drake.params import ActionParams
 pytestmark = pytest.mark.drake
 
 PAIRS = list(csv.DictReader((Path(__file__).parent / "data" / "early_stop_pairs.csv").open()))
+#: The perturbation rule the pairs were selected under.
+PAIR_RULE = "per_axis_mm"
+
+
+def _pert(seed: int):
+    from pih_drake.sim.perturbation import SIGMA_MM, sample_perturbation, truncation_mm
+
+    return sample_perturbation(seed, SIGMA_MM, truncation_mm(PAIR_RULE, SIGMA_MM))
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +45,7 @@ def test_early_stop_never_calls_a_failing_episode_a_success(runners, row):
     fast, full = runners
     p = ActionParams(*(float(row[k]) for k in ("x_mm", "theta_deg", "phi_deg", "y_mm")))
     seed = int(row["seed"])
-    a, b = fast.run(p, seed), full.run(p, seed)
+    a, b = fast.run(p, seed, perturbation=_pert(seed)), full.run(p, seed, perturbation=_pert(seed))
     assert b.reason == row["full_episode"]
     assert a.success == b.success and a.reason == b.reason
     # the skipped approach ended before the whole episode's first contact, without a restart
