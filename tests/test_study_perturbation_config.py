@@ -30,6 +30,21 @@ def test_a_fresh_study_without_a_rule_draws_the_papers_perturbation():
     assert "radial offsets up to 0.693 mm" in wide.simulator.perturbation.describe()
 
 
+def test_the_surrogate_backend_draws_with_the_studys_rule():
+    from pih_drake.study.simulators import SurrogateBackend
+
+    def largest_offset_mm(rule: str) -> float:
+        over = {"simulator.backend": "surrogate", "simulator.perturbation.rule": rule}
+        sim = SurrogateBackend(SimSpec.from_config(load_study(overrides=over).simulator))
+        draws = [
+            sim.run(load_study().grid.build().params(0), s)["perturbation_mm"] for s in range(300)
+        ]
+        return max(abs(v) for uv in draws for v in uv)
+
+    assert 0.33 < largest_offset_mm("per_axis_sigma") <= 0.35
+    assert 0.45 < largest_offset_mm("per_axis_mm") <= 0.49
+
+
 def test_a_new_runs_resolved_config_names_the_rule_and_its_bound(tmp_path):
     run = learn_run(tmp_path, iterations=20)
     pert = yaml.safe_load((run / "config.yaml").read_text())["simulator"]["perturbation"]

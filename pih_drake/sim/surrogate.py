@@ -7,9 +7,11 @@ and degrees.
 
 The perturbation (``pih_drake.sim.perturbation``): the pipe is displaced in the gripper by ``u``
 (in the motion plane, perpendicular to the pipe) and ``v`` (out of the plane), each drawn
-from N(0, 0.35 mm) and redrawn while its magnitude exceeds the per-axis bound ``max_mm``
-(0.49 mm by default, rule ``per_axis_mm``; the paper's reading, ``per_axis_sigma``, is 0.35 mm:
-``pih_drake.sim.perturbation.truncation_mm`` turns a rule into this bound).
+from N(0, 0.35 mm) and redrawn while its magnitude exceeds the per-axis bound ``max_mm``.
+A study's surrogate backend passes its rule's bound (``SimSpec.max_mm``: 0.35 mm for the
+default rule ``per_axis_sigma``; ``pih_drake.sim.perturbation.truncation_mm`` turns a rule into
+this bound). Built alone, the model keeps 0.49 mm (rule ``per_axis_mm``): the learner
+benchmarks' surrogate landscapes and the figures below were measured with it.
 
 The capture model. With tilt ``theta`` and rotation-point distance ``y`` the ideal offset
 at first touch is
