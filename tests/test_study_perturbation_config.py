@@ -177,7 +177,7 @@ def test_resume_needs_the_recorded_physics_of_a_drake_run_only():
     assert provenance.resume_refusal({}, surrogate) is None  # the scenario is the replays' only
 
 
-def test_status_and_export_of_an_old_run_name_the_rule_it_ran_with(tmp_path, capsys):
+def test_status_export_and_report_of_old_runs_name_the_rule_they_ran_with(tmp_path, capsys):
     run = _old_run(tmp_path)
     capsys.readouterr()
     assert main(["status", str(run)]) == 0
@@ -189,6 +189,22 @@ def test_status_and_export_of_an_old_run_name_the_rule_it_ran_with(tmp_path, cap
     assert main(["export", str(run)]) == 0
     info = yaml.safe_load((run / "export" / "params.yaml").read_text())
     assert "rule per_axis_mm" in info["perturbation"]
+    # what replay says before it records (its episodes are today's physics, not the run's)
+    from pih_drake.study.__main__ import _replay_notes
+
+    capsys.readouterr()
+    _replay_notes(*RunDir.open(run))
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "perturbation: " + out[1].split(": ", 1)[1]
+    assert err[1].startswith("note: the resolved scenario differs from the run's")
+    assert err[1].endswith("the replays show this installation's physics")
+    naive = tmp_path / "naive"  # a naive run of the same day (40 episodes)
+    shutil.copytree(ROOT / "docs" / "runs" / "paper-map-extra-2", naive)
+    assert main(["report", str(naive)]) == 0
+    assert (
+        "- Perturbation N(0, 0.35 mm) per axis, redrawn beyond 0.49 mm (rule per_axis_mm;"
+        in (naive / "report.md").read_text()
+    )
 
 
 def test_changing_the_rule_of_an_old_run_is_refused(tmp_path, capsys):

@@ -603,7 +603,7 @@ def _replay_notes(run, cfg) -> None:
 
     print(f"perturbation: {cfg.simulator.perturbation.describe()}", file=sys.stderr)
     for change in physics_changes(run.read_meta(), cfg):
-        print(f"note: {change}; the replays show this installation's", file=sys.stderr)
+        print(f"note: {change}; the replays show this installation's physics", file=sys.stderr)
 
 
 def cmd_export(args, argv) -> int:

@@ -436,6 +436,7 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
         "",
         f"- {len(rows)} simulations over {len(summ)} grid points ({cfg.naive.repeats} each planned),"
         f" simulator {cfg.simulator.backend}, seed {cfg.seed}.",
+        f"- Perturbation {cfg.simulator.perturbation.describe()}.",
         f"- Wall time {_fmt_s(wall)} over {len(sessions)} session(s).",
         "- Per-point table: [naive.csv](naive.csv); samples: "
         + _log_links(run, "naive", "naive.samples.csv"),
