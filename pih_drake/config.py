@@ -427,3 +427,17 @@ def apply_overrides(data: dict, overrides: Mapping[str, Any]) -> dict:
             node = node[k]
         node[keys[-1]] = value
     return out
+
+
+def first_difference(old: Any, new: Any, where: str = "") -> tuple[str, Any, Any] | None:
+    """The first dotted field (in ``old``'s order) where two config trees differ.
+
+    Lists are compared whole (``learner.bandwidth``, not ``learner.bandwidth[0]``).
+    """
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in [*old, *(k for k in new if k not in old)]:
+            d = first_difference(old.get(k), new.get(k), f"{where}.{k}" if where else k)
+            if d is not None:
+                return d
+        return None
+    return None if old == new else (where, old, new)

@@ -34,7 +34,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pih_drake
-from pih_drake.config import ConfigError, short_repr
+from pih_drake.config import ConfigError, first_difference, short_repr
 
 #: The folder holding the ``pih_drake`` package: a git checkout when it has ``.git``.
 SOURCE_ROOT = Path(pih_drake.__file__).resolve().parent.parent
@@ -162,8 +162,6 @@ def physics_changes(meta: dict, cfg) -> list[str]:
     process would use for it (a resumed run then mixes two physics), each with its first
     differing field when the run recorded them whole; empty if nothing does or nothing was
     recorded."""
-    from pih_drake.study.rundir import first_difference
-
     prov = meta.get("provenance")
     if not isinstance(prov, dict):
         return []

@@ -35,7 +35,7 @@ from typing import Any, BinaryIO
 
 import yaml
 
-from pih_drake.config import ConfigError, load_yaml, short_repr
+from pih_drake.config import ConfigError, first_difference, load_yaml, short_repr
 from pih_drake.files import (
     UnsafeFile,
     atomic_write_bytes,
@@ -333,20 +333,6 @@ def config_hash(identity: dict) -> str:
     """sha256 of the canonical JSON of a :func:`config_identity`."""
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def first_difference(old: Any, new: Any, where: str = "") -> tuple[str, Any, Any] | None:
-    """The first dotted field (in ``old``'s order) where two config trees differ.
-
-    Lists are compared whole (``learner.bandwidth``, not ``learner.bandwidth[0]``).
-    """
-    if isinstance(old, dict) and isinstance(new, dict):
-        for k in [*old, *(k for k in new if k not in old)]:
-            d = first_difference(old.get(k), new.get(k), f"{where}.{k}" if where else k)
-            if d is not None:
-                return d
-        return None
-    return None if old == new else (where, old, new)
 
 
 def _utcnow() -> str:
