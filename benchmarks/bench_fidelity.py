@@ -1,32 +1,37 @@
-"""Fidelity of a cheaper simulator configuration against the 1 ms reference.
+"""Fidelity of a simulator configuration against the converged reference (margin 0, 1 ms).
 
 A fixed, committed set of (parameters, seed) pairs, drawn the way a study draws them, is run
 with a candidate configuration and compared, pair by pair, with the stored outcomes of the
-reference configuration (the original settings at a 1 ms step). The wall-time ratio is
-measured in the same run, on a stratified sample of the set that is simulated with both
-configurations on the same worker, interleaved.
+reference configuration (``REFERENCE``: both hydroelastic margins 0, the 1 ms step, the 1 mm
+resolution hint, the paper's perturbation; the simulator's defaults since issue 23). The
+wall-time ratio is measured in the same run, on a stratified sample of the set that is
+simulated with both configurations on the same worker, interleaved.
 
-    python -m benchmarks.bench_fidelity make-set          # benchmarks/fidelity/set.csv
+    python -m benchmarks.bench_fidelity converge          # the convergence rows (below)
     python -m benchmarks.bench_fidelity reference         # benchmarks/fidelity/reference.csv
-    python -m benchmarks.bench_fidelity compare           # the default settings vs the reference
-    python -m benchmarks.bench_fidelity compare --sim time_step_s=0.004 \
-        --scenario contact.pipe.margin_m=0.00015        # any candidate
-    python -m benchmarks.bench_fidelity converge --subset 200   # the convergence rows
+    python -m benchmarks.bench_fidelity compare --sim time_step_s=0.002 \
+        --scenario contact.pipe.margin_m=0.00002        # any candidate against the reference
+    python -m benchmarks.bench_fidelity make-set          # benchmarks/fidelity/set.csv
 
-``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``): the step row
-(1 ms against 0.5 ms), the mesh row (the pipe's resolution hint 1 mm against 0.5 mm, at 1 ms)
-and today's default against the chosen reference (margin 0, 1 ms, 1 mm), each as agreement
-with its Wilson 95 % interval, successes lost and gained, per stratum and over the success
-strata, and the cost of each configuration against the default per episode, measured in the
-same run on the same workers. ``--subset N`` takes a stratified subset of the set
-(``stratified_subset``); ``--report-only`` prints what the results file holds so far.
+``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``, every config
+naming its step, margins and perturbation bound): the step row (1 ms against 0.5 ms), the
+mesh row (the pipe's resolution hint 1 mm against 0.5 mm, at 1 ms), the first releases'
+contact (0.1 mm margins at 2 ms) and a cheaper candidate against the reference, each as
+agreement with its Wilson 95 % interval, successes lost and gained, per stratum and over the
+success strata, and the cost of each configuration against the first releases' per episode,
+measured in the same run on the same workers. ``--subset N`` takes a stratified subset of the
+set (``stratified_subset``); ``--report-only`` prints what the results file holds so far;
+``--configs`` runs some of them. ``reference`` writes the reference's outcomes (the same
+episodes as converge's ``m0_1ms``, read from its log when it ran) to reference.csv.
 
-The set (``make-set``, deterministic): the chosen set of the paper study (x = -0.59 mm,
-theta = 28.6 deg, phi = 0) and its eight grid neighbours at phi = 0, 40 seeds each; 300
-pairs from the success region and 200 from its border at phi = 0 and 11.25 deg (grid
-points whose interpolated success in docs/scan.csv is >= 0.5, resp. in [0.05, 0.5)); 400
-pairs uniform over the paper grid. Seeds start at 900 000 000, far from every seed the
-tests and the documented scans use.
+The set (``make-set``, deterministic): the chosen set of the first releases' paper study
+(x = -0.59 mm, theta = 28.6 deg, phi = 0) and its eight grid neighbours at phi = 0, 40 seeds
+each; 300 pairs from the success region and 200 from its border at phi = 0 and 11.25 deg
+(grid points whose interpolated success in docs/scan.csv, the first releases' scan, is >= 0.5,
+resp. in [0.05, 0.5)); 400 pairs uniform over the paper grid. Seeds start at 900 000 000, far
+from every seed the tests and the documented scans use. The strata are a sampling design (where
+the pairs are dense); the agreement is measured pair by pair, so a stratum drawn from the old
+map still weighs the outcomes where the tilted insertions are.
 
 ``reference`` and ``compare`` are resumable: finished episodes are appended to a JSONL file
 under benchmarks/results/ and skipped when the command is run again with the same
@@ -60,18 +65,6 @@ RESULTS = HERE / "results"
 SCAN_CSV = HERE.parent / "docs" / "scan.csv"
 SEED0 = 900_000_000
 CHOSEN = (-0.5882352941176472, 28.636363636363637, 0.0)
-#: The reference configuration: the simulator as it was before the speed work, at 1 ms.
-REFERENCE = {
-    "sim": {
-        "time_step_s": 0.001,
-        "start_clearance_m": None,
-        "early_success_depth_m": None,
-        "penetration_every": 5,
-    },
-    "scenario": {},
-}
-#: The simulator's settings before the speed work (the 2 ms step): "before" in the timings.
-BASELINE = {"sim": dict(REFERENCE["sim"], time_step_s=0.002), "scenario": {}}
 FIELDS = (
     "stratum",
     "x_mm",
@@ -477,6 +470,12 @@ CONVERGENCE_ROWS = (
     ),
     ("candidate: 0.02 mm margins at 2 ms vs the reference", CONVERGED_REFERENCE, "m002_2ms"),
 )
+#: The reference of ``reference`` and ``compare``: the converged configuration (margin 0 at
+#: 1 ms, the 1 mm resolution hint, the paper's perturbation), which is also the default now.
+REFERENCE = CONVERGENCE[CONVERGED_REFERENCE]
+#: The first releases' contact (0.1 mm margins, 2 ms) with the paper's perturbation:
+#: "baseline" in the timings of ``compare``.
+BASELINE = CONVERGENCE[COST_BASE]
 #: The strata of the success region (the chosen set, its neighbours and the region sample).
 SUCCESS_STRATA = ("chosen", "neighbour", "region")
 STRATA = ("chosen", "neighbour", "region", "border", "grid")
@@ -684,11 +683,12 @@ def main(argv: list[str] | None = None) -> int:
             a.json.write_text(json.dumps(summary, indent=1))
         return 0
     if a.command == "reference":
-        confs = {"reference": REFERENCE}
+        # the converge log's own name for the reference: a converge run's episodes are reused
+        name = f"{CONVERGED_REFERENCE}-{conf_hash(dict(REFERENCE, code=code_hash()))}"
         rows = run_jobs(
-            confs,
-            [("reference", p) for p in pairs],
-            RESULTS / "fidelity_reference.jsonl",
+            {name: REFERENCE},
+            [(name, p) for p in pairs],
+            RESULTS / "fidelity_converge.jsonl",
             a.workers,
         )
         if not a.limit:
