@@ -14,8 +14,10 @@ axis. Gravity is off. The springs are relaxed at the start: tilt theta0, the tip
 0.05 mm from the bore wall on the side the tip points to, the deepest point 0.5 mm above the
 entry face.
 
-Two simulated variants per case: the cell's contact settings, and the same with the
-hydroelastic margin set to 0 (``--margin M`` simulates only margin M instead). The theory is
+Two simulated variants per case (``VARIANTS``): the cell's settings (models/default_scenario.yaml
+as it is), and the first releases' contact named explicitly, "margins 0.1 mm at 2 ms" (margin
+1e-4 m on both parts, plant step 0.002 s); ``--margin M`` simulates only margin M at the cell's
+step instead. The theory is
 given twice: with the nominal sizes and "as meshed" (the bore polygon's and Drake's pipe
 mesh's sizes in the tilt plane, measured from the built geometry).
 
@@ -23,8 +25,11 @@ Per case it records, every time step: the tip-centre depth, the tilt, the insert
 (axial contact force) and the contact surface's force-carrying regions, clustered along the
 bore axis (two regions = two-point contact). It prints the closed-form numbers, the table of
 predicted against simulated events per case (one- and two-point onset, tilt at onset,
-insertion force, stall) and how far the contacts sink past the rigid geometry; caches each
-case as JSON under benchmarks/results/quasistatic/ (delete it to re-run); and (full sweep at
+insertion force, stall), the insertion force at 25 mm against the theory per case and how far
+the contacts sink past the rigid geometry; caches each case as JSON under
+benchmarks/results/quasistatic/, keyed by a digest of the rig's whole resolved scenario and
+rig constants (a changed default or variant simulates afresh; delete the folder to re-run
+anyway); and (full sweep at
 the default speed only) writes docs/quasistatic.json (the table, and curves of the figure
 cases) and the figures docs/quasistatic_force.png and docs/quasistatic_two_point.png.
 ``--report`` rebuilds the printout and figures from docs/quasistatic.json without Drake.
@@ -34,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import math
 import sys
@@ -45,6 +51,7 @@ import numpy as np
 
 from benchmarks.lib import quasistatic_model as qs
 from pih_drake.cell.scenario import PartContact, Scenario, load_scenario
+from pih_drake.config import to_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 CACHE = ROOT / "benchmarks" / "results" / "quasistatic"
@@ -85,9 +92,11 @@ CENTRED = [(3.0, 0.3, 0.0, "centre"), (5.0, 0.3, 0.0, "centre"), (5.0, 0.3, 0.05
 STARTS = ("wall", "centre")
 
 
-def rig_scenario(mu: float, margin_m: float | None = None) -> Scenario:
+def rig_scenario(
+    mu: float, margin_m: float | None = None, time_step_s: float | None = None
+) -> Scenario:
     """The default scenario with friction mu on both parts and the rig's deeper bore
-    (and, if given, another hydroelastic margin on both parts)."""
+    (and, if given, another hydroelastic margin on both parts and another plant step)."""
     s = load_scenario()
 
     def with_mu(c: PartContact) -> PartContact:
@@ -98,7 +107,8 @@ def rig_scenario(mu: float, margin_m: float | None = None) -> Scenario:
         s.contact, pipe=with_mu(s.contact.pipe), fitting=with_mu(s.contact.fitting)
     )
     fitting = dataclasses.replace(s.fitting, bore_depth_m=BORE_DEPTH_M)
-    return dataclasses.replace(s, contact=contact, fitting=fitting)
+    sim = s.sim if time_step_s is None else dataclasses.replace(s.sim, time_step_s=time_step_s)
+    return dataclasses.replace(s, contact=contact, fitting=fitting, sim=sim)
 
 
 class Rig:
@@ -106,14 +116,20 @@ class Rig:
     per mu; the compliance centre, the rest tilt and the rest lateral position are context
     parameters, set per case)."""
 
-    def __init__(self, mu: float, speed_m_s: float, margin_m: float | None = None) -> None:
+    def __init__(
+        self,
+        mu: float,
+        speed_m_s: float,
+        margin_m: float | None = None,
+        time_step_s: float | None = None,
+    ) -> None:
         import pydrake.all as d
 
         from pih_drake.cell.models import part_model_texts
 
         self.d = d
         self.mu, self.speed = mu, speed_m_s
-        s = self.scenario = rig_scenario(mu, margin_m)
+        s = self.scenario = rig_scenario(mu, margin_m, time_step_s)
         self.r, self.R = s.pipe.radius_m, s.fitting.bore_radius_m
         assert self.r == RIG_R_M, "the rig's analysis assumes the default pipe radius"
         tmp = Path(tempfile.mkdtemp(prefix="pih_quasistatic_"))
@@ -258,6 +274,7 @@ class Rig:
             z_c0_m=z_c0,
             speed_m_s=self.speed,
             margin_m=s.contact.pipe.margin_m,
+            time_step_s=dt,
         )
         return rec
 
@@ -463,6 +480,62 @@ def _stall(sim: dict) -> str:
     return f"stalled {sim['final_mm']:.2f}" if sim["stall"] else "no"
 
 
+#: Issue 23's target: the insertion force at 25 mm within this fraction of the theory.
+FZ25_TOLERANCE = 0.06
+
+
+def fz25_deviation(sim_N: float | None, theory_N: float | None) -> float | None:
+    """Relative deviation of the simulated force at 25 mm from the theory's, or ``None``
+    where the theory does not apply (it jams: no finite force at 25 mm)."""
+    if theory_N is None:
+        return None
+    if sim_N is None:
+        return math.inf  # the run stalled where the theory slides on: not met
+    return sim_N / theory_N - 1.0
+
+
+def fz25_table(variants: dict[str, list[dict]]) -> str:
+    """Markdown table: per case, the force at 25 mm of the theory (nominal / as meshed) and of
+    each variant with its deviation from both, and whether the target is met; then, per
+    variant, how many of the cases where the theory applies meet it."""
+    names = list(variants)
+    head = (
+        "| start | theta0 deg | mu | L mm | theory / as meshed N | "
+        + " | ".join(f"Drake {n}: N (vs theory / as meshed) | within +-6 %" for n in names)
+        + " |\n| --- | --- | --- | --- | --- |"
+        + " --- | --- |" * len(names)
+    )
+    lines = [head]
+    met = {n: [0, 0] for n in names}  # per variant: cases meeting both, cases the theory applies
+    for i, r in enumerate(variants[names[0]]):
+        p, pm = r["pred"]["Fz_probe_N"][2], r["pred_mesh"]["Fz_probe_N"][2]
+        cells = []
+        for n in names:
+            f = variants[n][i]["sim"]["Fz_probe_N"][2]
+            dev = [fz25_deviation(f, p), fz25_deviation(f, pm)]
+            if dev[0] is None:
+                cells.append(f"{_f(f, '{:.1f}')} | theory jams")
+                continue
+            ok = [abs(x) <= FZ25_TOLERANCE for x in dev]
+            met[n][1] += 1
+            met[n][0] += all(ok)
+            devs = " / ".join("stalled" if math.isinf(x) else f"{x * 100:+.1f} %" for x in dev)
+            verdict = {(True, True): "yes", (False, False): "**no**"}.get(
+                tuple(ok), "as meshed only" if ok[1] else "nominal only"
+            )
+            cells.append(f"{_f(f, '{:.1f}')} ({devs}) | {verdict}")
+        lines.append(
+            f"| {r['start']} | {r['theta0_deg']:g} | {r['mu']:g} | {r['L_mm']:g} "
+            f"| {_f(p, '{:.1f}')} / {_f(pm, '{:.1f}')} | " + " | ".join(cells) + " |"
+        )
+    for n, (k, m) in met.items():
+        lines.append(
+            f"Drake {n}: Fz at 25 mm within +-{FZ25_TOLERANCE * 100:g} % of both the nominal and "
+            f"the as-meshed theory in {k} of the {m} cases where the theory applies"
+        )
+    return "\n".join(lines)
+
+
 def table(variants: dict[str, list[dict]]) -> str:
     """Markdown table: per case, theory / each simulated variant."""
     names = list(variants)
@@ -641,25 +714,64 @@ def as_meshed() -> dict:
     return dict(D_m=D, r_plus_m=r_plus, r_minus_m=r_minus, pipe_sides=sides)
 
 
-#: Simulated variants: the cell's contact settings, and the same without the margin.
-VARIANTS = {"cell": None, "margin 0": 0.0}
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """The contact settings of one simulated variant; ``None`` keeps the cell's value.
+
+    Attributes:
+        margin_m: hydroelastic margin on both parts (m).
+        time_step_s: the plant's time step (s).
+    """
+
+    margin_m: float | None = None
+    time_step_s: float | None = None
 
 
-def run_variant(
-    name: str, margin_m: float | None, quick: bool, speed: float, mesh: dict
-) -> list[dict]:
+#: Simulated variants: the cell's settings (models/default_scenario.yaml as it is), and the
+#: first releases' contact, named explicitly so that it stays what it was after the default
+#: changed.
+VARIANTS = {
+    "cell": Variant(),
+    "margins 0.1 mm at 2 ms": Variant(margin_m=1.0e-4, time_step_s=0.002),
+}
+
+
+def settings_tag(v: Variant, mu: float) -> str:
+    """Cache tag of a variant at friction mu: its margin and step, readable, and a digest of
+    the rig's whole resolved scenario and rig constants, so that a case cached under other
+    settings (a changed default) is never reused."""
+    s = rig_scenario(mu, v.margin_m, v.time_step_s)
+    rig = dict(
+        K_x=K_X_N_M,
+        K_theta=K_THETA_NM_RAD,
+        K_drive=K_DRIVE_N_M,
+        wall_gap=WALL_GAP_M,
+        start_above=START_ABOVE_M,
+        end_depth=END_TIP_DEPTH_M,
+        stop_force=STOP_FORCE_N,
+    )
+    text = json.dumps(dict(scenario=to_dict(s), rig=rig), sort_keys=True, default=str)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    return (
+        f"m{s.contact.pipe.margin_m * 1e3:g}_{s.contact.fitting.margin_m * 1e3:g}"
+        f"_dt{s.sim.time_step_s * 1e3:g}_{digest}"
+    )
+
+
+def run_variant(name: str, v: Variant, quick: bool, speed: float, mesh: dict) -> list[dict]:
+    """Simulate (or read from the cache) every case of one variant; its summary rows."""
     CACHE.mkdir(parents=True, exist_ok=True)
     rigs: dict[float, Rig] = {}
     rows = []
-    tag = "cell" if margin_m is None else f"m{margin_m * 1e3:g}"
     for th, mu, L, start in cases(quick):
         suffix = "" if start == "wall" else f"_{start}"
+        tag = settings_tag(v, mu)
         key = CACHE / f"{tag}_th{th:g}_mu{mu:g}_L{L * 1e3:g}_v{speed * 1e3:g}{suffix}.json"
         if key.is_file():
             rec = json.loads(key.read_text())
         else:
             if mu not in rigs:
-                rigs[mu] = Rig(mu, speed, margin_m)
+                rigs[mu] = Rig(mu, speed, v.margin_m, v.time_step_s)
             rec = rigs[mu].run(th, L, start)
             tmp = key.with_suffix(".tmp")
             tmp.write_text(json.dumps(rec))
@@ -708,7 +820,9 @@ def main(argv: list[str] | None = None) -> int:
             f"as meshed: bore D {mesh['D_m'] * 1e3:.4f} mm, pipe {mesh['pipe_sides']}-gon, "
             f"+x radius {mesh['r_plus_m'] * 1e3:.4f} mm, -x radius {mesh['r_minus_m'] * 1e3:.4f} mm"
         )
-        todo = VARIANTS if a.margin is None else {f"margin {a.margin * 1e3:g} mm": a.margin}
+        todo = (
+            VARIANTS if a.margin is None else {f"margin {a.margin * 1e3:g} mm": Variant(a.margin)}
+        )
         variants = {n: run_variant(n, m, a.quick, a.speed, mesh) for n, m in todo.items()}
         if official:
             meta = dict(
@@ -733,6 +847,7 @@ def main(argv: list[str] | None = None) -> int:
             SUMMARY.write_text(json.dumps(dict(meta=meta, variants=keep)) + "\n")
     print("\n".join(theory_lines()))
     print(table(variants))
+    print(fz25_table(variants))
     for n, rows in variants.items():
         for r in rows:
             if case_key(r) in ((8.0, 0.3, 0.0, "wall"), (12.0, 0.5, 0.0, "wall")):

@@ -4,6 +4,11 @@ Builds one EpisodeRunner with the contact section of the default scenario overri
 command line, runs the cases and prints one line per episode plus a summary.
 
     python investigations/calibrate_cell.py --E 1e12 --margin 1e-4 --seeds 20
+    python investigations/calibrate_cell.py --cases straight --seeds 200 --quiet \
+        --margin 1e-4 --dt 0.002 --rule per_axis_mm     # the first releases' settings
+
+``--rule`` draws each seed's grasp perturbation with that truncation rule
+(pih_drake.sim.perturbation; default: the default rule).
 """
 
 from __future__ import annotations
@@ -16,6 +21,13 @@ import numpy as np
 
 from pih_drake.cell.scenario import load_scenario
 from pih_drake.params import ActionParams
+from pih_drake.sim.perturbation import (
+    DEFAULT_RULE,
+    RULES,
+    SIGMA_MM,
+    sample_perturbation,
+    truncation_mm,
+)
 from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
 
 
@@ -29,6 +41,7 @@ def main() -> None:
     ap.add_argument("--approx", choices=["sap", "lagged", "similar"])
     ap.add_argument("--dt", type=float)
     ap.add_argument("--force-limit", type=float)
+    ap.add_argument("--rule", choices=RULES, default=DEFAULT_RULE)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--cases", default="straight,miss,tilt")
     ap.add_argument("--quiet", action="store_true")
@@ -58,7 +71,11 @@ def main() -> None:
     if a.force_limit:
         st = dc.replace(st, force_limit_N=a.force_limit)
     r = EpisodeRunner(sc, st)
-    print(f"contact {c}\nsettings {st}\nbuild {r.build_time_s:.2f} s")
+    bound_mm = truncation_mm(a.rule, SIGMA_MM)
+    print(
+        f"contact {c}\nsettings {st}\nperturbation {a.rule} (per-axis bound {bound_mm:g} mm)"
+        f"\nbuild {r.build_time_s:.2f} s"
+    )
     cases = []
     if "straight" in a.cases:
         cases += [("straight", ActionParams(0, 0, 0), s) for s in range(a.seeds)]
@@ -80,7 +97,7 @@ def main() -> None:
     walls = []
     for name, p, s in cases:
         t0 = time.perf_counter()
-        res = r.run(p, s)
+        res = r.run(p, s, perturbation=sample_perturbation(s, SIGMA_MM, bound_mm))
         walls.append(time.perf_counter() - t0)
         key = (name, p.x_mm, p.theta_deg, p.phi_deg)
         summary.setdefault(key, []).append(res)

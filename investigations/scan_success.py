@@ -97,7 +97,7 @@ def main() -> None:
     from pih_drake.sim.runner import EpisodeRunner
 
     runner = EpisodeRunner()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if a.straight:
         res = [runner.run(ActionParams(0.0, 0.0, 0.0), s) for s in range(a.straight)]
         k = sum(r.success for r in res)
@@ -110,7 +110,9 @@ def main() -> None:
             f"outcomes {dict(mix)}; radial offset > 0.4 mm in {len(big)} seeds, of which "
             f"{sum(r.success for r in big)} inserted; max penetration "
             f"{max(r.max_penetration_m for r in res) * 1e6:.1f} um; "
-            f"{time.perf_counter() - t0:.0f} s"
+            f"{time.perf_counter() - t0:.0f} s wall, per episode "
+            f"{(time.process_time() - c0) / len(res):.3f} s CPU "
+            f"({(time.perf_counter() - t0) / len(res):.3f} s wall)"
         )
 
     if a.seeds == 0:  # the straight insertion only; the scan's files are left as they are

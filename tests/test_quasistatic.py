@@ -164,3 +164,35 @@ def test_bad_input_is_rejected():
         qs.Rig(D_PEG, D_HOLE, 0.0, 10.0, 0.0, 0.3)
     with pytest.raises(ValueError, match="tip_x0_m"):
         qs.trajectory(rig(), 0.1, -0.001, np.array([0.0]))
+
+
+def test_rig_cache_tag_follows_the_settings_not_the_variant_name():
+    from benchmarks import quasistatic as rig_bench
+    from pih_drake.cell.scenario import load_scenario
+
+    cell = load_scenario()
+    spelled_out = rig_bench.Variant(cell.contact.pipe.margin_m, cell.sim.time_step_s)
+    assert rig_bench.settings_tag(rig_bench.Variant(), 0.3) == rig_bench.settings_tag(
+        spelled_out, 0.3
+    )
+    tags = {
+        rig_bench.settings_tag(v, 0.3)
+        for v in [
+            rig_bench.Variant(),
+            rig_bench.Variant(margin_m=1e-4, time_step_s=0.002),
+            rig_bench.Variant(margin_m=1e-4),
+            rig_bench.Variant(time_step_s=0.0005),
+        ]
+    }
+    assert len(tags) == 4
+    assert rig_bench.settings_tag(rig_bench.Variant(), 0.3) != rig_bench.settings_tag(
+        rig_bench.Variant(), 0.5
+    )
+
+
+def test_force_at_25_mm_deviation_is_undefined_where_the_theory_jams():
+    from benchmarks.quasistatic import fz25_deviation
+
+    assert fz25_deviation(27.9, 27.1) == pytest.approx(0.8 / 27.1)
+    assert fz25_deviation(51.3, None) is None  # the theory jams: it does not apply
+    assert fz25_deviation(None, 27.1) == math.inf  # stalled where the theory slides on
