@@ -758,6 +758,14 @@ def settings_tag(v: Variant, mu: float) -> str:
     )
 
 
+def variant_name(name: str, v: Variant) -> str:
+    """The printed name of a variant: the cell's says its settings, which follow the default."""
+    if name != "cell":
+        return name
+    s = rig_scenario(0.3, v.margin_m, v.time_step_s)
+    return f"cell (margins {s.contact.pipe.margin_m * 1e3:g} mm at {s.sim.time_step_s * 1e3:g} ms)"
+
+
 def run_variant(name: str, v: Variant, quick: bool, speed: float, mesh: dict) -> list[dict]:
     """Simulate (or read from the cache) every case of one variant; its summary rows."""
     CACHE.mkdir(parents=True, exist_ok=True)
@@ -821,7 +829,9 @@ def main(argv: list[str] | None = None) -> int:
             f"+x radius {mesh['r_plus_m'] * 1e3:.4f} mm, -x radius {mesh['r_minus_m'] * 1e3:.4f} mm"
         )
         todo = (
-            VARIANTS if a.margin is None else {f"margin {a.margin * 1e3:g} mm": Variant(a.margin)}
+            {variant_name(n, v): v for n, v in VARIANTS.items()}
+            if a.margin is None
+            else {f"margin {a.margin * 1e3:g} mm": Variant(a.margin)}
         )
         variants = {n: run_variant(n, m, a.quick, a.speed, mesh) for n, m in todo.items()}
         if official:
