@@ -714,6 +714,20 @@ def as_meshed() -> dict:
     return dict(D_m=D, r_plus_m=r_plus, r_minus_m=r_minus, pipe_sides=sides)
 
 
+def rig_constants() -> dict:
+    """The rig's own numbers (springs, start, end, stop), as docs/quasistatic.json records them."""
+    return dict(
+        K_x_N_m=K_X_N_M,
+        K_theta_Nm_rad=K_THETA_NM_RAD,
+        K_drive_N_m=K_DRIVE_N_M,
+        bore_depth_m=BORE_DEPTH_M,
+        wall_gap_m=WALL_GAP_M,
+        start_above_m=START_ABOVE_M,
+        end_tip_depth_m=END_TIP_DEPTH_M,
+        stop_force_N=STOP_FORCE_N,
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class Variant:
     """The contact settings of one simulated variant; ``None`` keeps the cell's value.
@@ -741,16 +755,7 @@ def settings_tag(v: Variant, mu: float) -> str:
     the rig's whole resolved scenario and rig constants, so that a case cached under other
     settings (a changed default) is never reused."""
     s = rig_scenario(mu, v.margin_m, v.time_step_s)
-    rig = dict(
-        K_x=K_X_N_M,
-        K_theta=K_THETA_NM_RAD,
-        K_drive=K_DRIVE_N_M,
-        wall_gap=WALL_GAP_M,
-        start_above=START_ABOVE_M,
-        end_depth=END_TIP_DEPTH_M,
-        stop_force=STOP_FORCE_N,
-    )
-    text = json.dumps(dict(scenario=to_dict(s), rig=rig), sort_keys=True, default=str)
+    text = json.dumps(dict(scenario=to_dict(s), rig=rig_constants()), sort_keys=True, default=str)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     return (
         f"m{s.contact.pipe.margin_m * 1e3:g}_{s.contact.fitting.margin_m * 1e3:g}"
@@ -838,11 +843,7 @@ def main(argv: list[str] | None = None) -> int:
             meta = dict(
                 command="python -m benchmarks.quasistatic",
                 speed_m_s=a.speed,
-                K_x_N_m=K_X_N_M,
-                K_theta_Nm_rad=K_THETA_NM_RAD,
-                K_drive_N_m=K_DRIVE_N_M,
-                bore_depth_m=BORE_DEPTH_M,
-                wall_gap_m=WALL_GAP_M,
+                **rig_constants(),
                 as_meshed=mesh,
             )
             keep = {
