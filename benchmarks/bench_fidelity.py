@@ -447,6 +447,12 @@ CONVERGENCE = {
     },
     # the contact of the first releases (0.1 mm margins, 2 ms): the default being replaced
     "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
+    # why the step is 1 ms at margin 0: the same at 2 ms
+    "m0_2ms": {
+        "sim": {"time_step_s": 0.002},
+        "scenario": dict(MARGIN_0),
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
     "m002_2ms": {
         "sim": {"time_step_s": 0.002},
@@ -468,6 +474,7 @@ CONVERGENCE_ROWS = (
         CONVERGED_REFERENCE,
         "m01_2ms",
     ),
+    ("step: 2 ms vs 1 ms, margin 0", CONVERGED_REFERENCE, "m0_2ms"),
     ("candidate: 0.02 mm margins at 2 ms vs the reference", CONVERGED_REFERENCE, "m002_2ms"),
 )
 #: The reference of ``reference`` and ``compare``: the converged configuration (margin 0 at
