@@ -35,6 +35,8 @@ point at a failure, so it is not a success rate of the sub-grid.
     python -m benchmarks.bench_band_arms                     # all 210 points
     python -m benchmarks.bench_band_arms --every 4 --reps 5  # a thinned trial
     python -m benchmarks.bench_band_arms --report-only       # the table of what is logged
+    python -m benchmarks.bench_band_arms --every 2 --report-only \
+        --log docs/runs/band-arms/band_arms.jsonl.gz         # the committed table, from its log
 
 Resumable and deterministic: episodes go to benchmarks/results/band_arms.jsonl, keyed by the
 arm's settings and the simulator's code (as in ``bench_fidelity``); a killed run, started
@@ -354,6 +356,23 @@ def map_estimate(points: list[tuple[int, np.ndarray]], reps: int, path: Path = M
 
 
 # -- the runs -----------------------------------------------------------------------------
+def archived_names(done: dict, names: dict) -> dict:
+    """The arms' names as an archived log spells them: the arm's prefix, any code hash.
+
+    An archive was run with the code of its day, so its names carry that code's hash; the
+    arm is the name's prefix (``paper-150N-m0_1ms-``), one per arm in a log written by one run.
+    """
+    logged = {n for n, _ in done}
+    out = {}
+    for arm, name in names.items():
+        prefix = "-".join(arm) + "-"
+        found = sorted(n for n in logged if n.startswith(prefix))
+        if len(found) > 1:
+            raise SystemExit(f"bench_band_arms: --log holds {len(found)} runs of arm {prefix[:-1]}")
+        out[arm] = found[0] if found else name
+    return out
+
+
 class LoggedPool:
     """The arms' episodes on one pool of workers, each appended to the JSONL log when done.
 
@@ -416,7 +435,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--report-only", action="store_true", help="the table of what is logged")
     ap.add_argument("--estimate", action="store_true", help="the map arm's cost, then stop")
     ap.add_argument("--json", type=Path, help="write the table here")
+    ap.add_argument(
+        "--log",
+        type=Path,
+        help="read this episode log (.jsonl or .jsonl.gz) with --report-only; its arms are "
+        "matched by name whatever simulator code they were run with",
+    )
     a = ap.parse_args(argv)
+    if a.log is not None and not a.report_only:
+        return _bad("--log is read-only: give it with --report-only")
+    if a.log is not None and not a.log.is_file():
+        return _bad(f"--log: no such file {a.log}")
     # the map has 20 seeds a point; more repetitions would need seeds it does not estimate
     if not 1 <= a.reps <= 20:
         return _bad(f"--reps must be in [1, 20], got {a.reps}")
@@ -438,11 +467,13 @@ def main(argv: list[str] | None = None) -> int:
     tag = bf.code_hash()
     confs = {arm: arm_config(*arm) for arm in ARMS}
     names = {arm: "-".join(arm) + "-" + bf.conf_hash(dict(c, code=tag)) for arm, c in confs.items()}
-    log = bf.RESULTS / "band_arms.jsonl"
+    log = a.log or bf.RESULTS / "band_arms.jsonl"
     print(f"log {log.name}", flush=True)
     sim = LoggedPool(
         {names[arm]: c for arm, c in confs.items()}, names, log, a.workers, not a.report_only
     )
+    if a.log is not None:
+        sim.names = archived_names(sim.done, names)
     try:
         ledger = run_rounds(points, a.reps, sim, None if a.report_only else _round_printer())
     finally:

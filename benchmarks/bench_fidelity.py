@@ -43,6 +43,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import gzip
 import hashlib
 import json
 import multiprocessing as mp
@@ -263,10 +264,15 @@ def _episode(name: str, job: dict) -> dict:
 
 
 def read_log(log: Path) -> dict:
-    """The finished episodes of JSONL ``log``, by (config name, pair key); none if absent."""
+    """The finished episodes of JSONL ``log`` (or ``.jsonl.gz``), by (config name, pair key).
+
+    None if absent.
+    """
     done = {}
     if log.exists():
-        for line in log.read_text().splitlines():
+        raw = log.read_bytes()
+        text = gzip.decompress(raw) if log.suffix == ".gz" else raw
+        for line in text.decode().splitlines():
             try:
                 d = json.loads(line)
             except json.JSONDecodeError:

@@ -252,3 +252,34 @@ def test_two_real_arms_on_one_point_logged_and_resumed(tmp_path):
         assert [r["seed"] for r in got] == [episode_seed(0, "naive", i, r) for r in range(len(got))]
         assert all(r["config"] == names[a] and r["cpu_s"] > 0 for r in got)
     assert bf.key(led.rows[arms[0]][i][0]) == bf.key(led.rows[arms[1]][i][0])
+
+
+def test_an_archived_log_is_read_compressed_and_its_arms_matched_by_prefix(tmp_path):
+    import gzip
+
+    rows = [
+        {
+            "config": "paper-150N-m0_1ms-aaaaaaaaaaaa",
+            "x_mm": 0.0,
+            "theta_deg": 10.0,
+            "phi_deg": 0.0,
+            "seed": 1,
+        },
+        {
+            "config": "wide-none-m01_2ms-bbbbbbbbbbbb",
+            "x_mm": 0.0,
+            "theta_deg": 10.0,
+            "phi_deg": 0.0,
+            "seed": 1,
+        },
+    ]
+    log = tmp_path / "band_arms.jsonl.gz"
+    log.write_bytes(gzip.compress("".join(json.dumps(r) + "\n" for r in rows).encode()))
+    done = bf.read_log(log)
+    assert {n for n, _ in done} == {r["config"] for r in rows}
+    names = {arm: "-".join(arm) + "-ffffffffffff" for arm in ba.ARMS}
+    matched = ba.archived_names(done, names)
+    assert matched[("paper", "150N", "m0_1ms")] == "paper-150N-m0_1ms-aaaaaaaaaaaa"
+    assert matched[("wide", "none", "m01_2ms")] == "wide-none-m01_2ms-bbbbbbbbbbbb"
+    # an arm the archive lacks keeps today's name (its points are then simply not logged)
+    assert matched[("paper", "none", "m0_1ms")] == "paper-none-m0_1ms-ffffffffffff"
