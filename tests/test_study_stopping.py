@@ -242,3 +242,15 @@ def test_status_of_a_live_run_reads_it_without_stopping_it(tmp_path, capsys):
     assert "learning goes on; the rule waits for:" in out
     assert f"  - the budget: {100000 - n} more simulations" in out
     assert "not re-sampled yet" in out.splitlines()[-1]
+
+
+def test_the_stop_flag_sets_the_fixed_budget_and_is_recorded_in_the_run(tmp_path):
+    cfg = write_study(tmp_path, iterations=120, learn={"stop": EARLY})
+    out = tmp_path / "run"
+    argv = ["learn", "--config", str(cfg), "--stop", "iterations", "--out", str(out), *FAST]
+    assert main(argv) == 0
+    assert len(_rows(out)) == 120
+    assert _learn_stage(out)["stop_reason"] == "the budget of 120 simulations"
+    assert yaml.safe_load((out / "config.yaml").read_text())["learn"]["stop"]["kind"] == (
+        "iterations"
+    )

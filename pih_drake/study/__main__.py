@@ -56,6 +56,7 @@ OVERRIDES = {
     "representation": "learner.representation",
     "bandwidth_selection": "learner.bandwidth_selection",
     "batch_size": "learner.batch_size",
+    "learn_stop": "learn.stop.kind",
     "simulator": "simulator.backend",
     "out": "output.run_dir",
     "repeats": None,  # command specific
@@ -96,6 +97,13 @@ def _add_run_options(p: argparse.ArgumentParser, learn: bool = True) -> None:
             help="online_cv or fixed (the paper's method exactly); default: online_cv for kde",
         )
         p.add_argument("--batch-size", type=int, metavar="N", help="points per learner round")
+        p.add_argument(
+            "--stop",
+            dest="learn_stop",
+            choices=("stable", "iterations"),
+            help="when learning ends: stable (the default rule) or iterations (all of them, "
+            "the paper's fixed budget)",
+        )
     _add_exec_options(p)
     p.add_argument("--simulator", choices=("drake", "surrogate"), help="simulator backend")
     p.add_argument("--out", metavar="DIR", help="run directory to create (default runs/...)")
