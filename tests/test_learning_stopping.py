@@ -230,16 +230,19 @@ def test_the_decision_after_a_stop_stays_a_stop_until_the_next_check():
     assert later.stop and later.reason == d.reason and later.check == d.check
 
 
-def test_the_committed_paper_study_stops_after_1000_simulations():
-    """docs/runs/paper replayed: the leader is x -0.29 mm, theta 28.6 deg, phi 0 (20 of 20
-    in the reference map), 56 points left in consideration."""
+def test_the_committed_paper_study_s_stop_is_a_function_of_its_log():
+    """docs/runs/paper replayed: the rule on its logged outcomes stops where the live run did
+    (run.json's stopped_at, 600: the floor), leader x -1.18 mm, theta 28.6 deg, phi 0."""
+    import json
     from pathlib import Path
 
     from pih_drake.study import learners
     from pih_drake.study.rundir import RunDir
 
-    run_dir, cfg = RunDir.open(Path(__file__).resolve().parents[1] / "docs" / "runs" / "paper")
-    rows = run_dir.log("learn").read()[:1200]
+    root = Path(__file__).resolve().parents[1] / "docs" / "runs" / "paper"
+    run_dir, cfg = RunDir.open(root)
+    stage = json.loads((root / "run.json").read_text())["stages"]["learn"]
+    rows = run_dir.log("learn").read()
     grid = cfg.grid.build()
     d, rule, _ = replay(
         StopConfig(),
@@ -249,7 +252,8 @@ def test_the_committed_paper_study_stops_after_1000_simulations():
         cfg.learner.batch_size,
         cfg.iterations,
     )
-    assert d.stop and d.n == 1000
+    assert d.stop and d.n == stage["stopped_at"] == 600
+    assert d.reason == stage["stop_reason"]
     lead = grid.params(d.check.top[0])
-    assert (round(lead.x_mm, 2), round(lead.theta_deg, 1), lead.phi_deg) == (-0.29, 28.6, 0.0)
-    assert d.check.in_consideration == 56
+    assert (round(lead.x_mm, 2), round(lead.theta_deg, 1), lead.phi_deg) == (-1.18, 28.6, 0.0)
+    assert d.check.in_consideration == 245
