@@ -16,6 +16,9 @@ from pih_drake.study.summary import FORCE_STOP, at_force_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_RUN = ROOT / "docs" / "runs" / "paper"
+#: The paper run docs/runs/paper held before commit bfd600a (tests/data/README.md): an
+#: archived run of the earlier cell, its logs gzipped.
+OLD_PAPER_RUN = ROOT / "tests" / "data" / "old_paper_run"
 
 
 def _row(sample, index, success, peak, reason=None, rep=0):
@@ -148,15 +151,40 @@ def test_force_limit_refuses_what_the_log_cannot_answer(tmp_path, capsys):
     assert "is a force-limit recomputation of hand" in capsys.readouterr().err
 
 
+def _tree(path: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(path)): p.read_bytes() for p in path.rglob("*") if p.is_file()}
+
+
+@pytest.mark.slow
+def test_force_limit_on_the_committed_paper_run(tmp_path):
+    # issue 23: on a committed run, into a folder of one's own; the run is only read
+    before = _tree(PAPER_RUN)
+    assert (PAPER_RUN / "learn.jsonl.gz").is_file() and not (PAPER_RUN / "learn.jsonl").exists()
+    out = tmp_path / "paper-120N"
+    assert main(["report", str(PAPER_RUN), "--force-limit", "120", "--out", str(out)]) == 0
+    assert _tree(PAPER_RUN) == before  # nothing written into docs/runs/paper
+    text = (out / "report.md").read_text()
+    assert "learn: 17 of 301 successes (604 episodes) become failures" in text
+    assert "resample: 49 of 903 successes (908 episodes) become failures" in text
+    assert "The relabelled map ranks best: 1945 (x -0.29, theta 28.64, phi 0.00" in text
+    # the certified set keeps all its successes: none of them passed 120 N
+    assert "| 3 | 1945 | -0.294 | 28.636 | 0.00 |" in text
+    assert "| 100.0 +- 0.0 (n=408) | 5 / 35 |" in text
+    assert not list(tmp_path.glob(".*tmp*"))
+
+
 @pytest.mark.slow
 def test_force_limit_on_the_committed_archived_paper_run(tmp_path):
+    # issue 23: and on an archived one (gzipped logs, provenance recorded afterwards)
     run = tmp_path / "paper"
-    shutil.copytree(PAPER_RUN, run, ignore=shutil.ignore_patterns("replays"))
+    shutil.copytree(OLD_PAPER_RUN, run)
     assert (run / "learn.jsonl.gz").is_file() and not (run / "learn.jsonl").exists()
-    committed = (run / "report.md").read_text()
-    assert main(["report", str(run), "--force-limit", "120"]) == 0
-    assert (run / "report.md").read_text() == committed  # never over the run's report
-    text = (tmp_path / "paper-force-limit-120N" / "report.md").read_text()
-    assert "learn: 234 of " in text
-    assert "resample: 6 of " in text
-    assert "| 1 | 1830 |" in text and "(n=388)" in text
+    before = _tree(run)
+    out = tmp_path / "paper-force-limit-120N"
+    assert main(["report", str(run), "--force-limit", "120", "--out", str(out)]) == 0
+    assert _tree(run) == before  # never over the run's files
+    text = (out / "report.md").read_text()
+    assert "learn: 234 of 2584 successes (3000 episodes) become failures" in text
+    assert "resample: 6 of 519 successes (568 episodes) become failures" in text
+    assert "| 1 | 1830 |" in text and "(n=388) | 33 / 77 |" in text
+    assert "git 424a54a9efb4 (dirty: not known)" in text and "recorded afterwards" in text

@@ -16,7 +16,9 @@ from pih_drake.study.simulators import SimSpec
 from tests.study_runs import learn_run
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_RUN = ROOT / "docs" / "runs" / "paper"
+#: A Drake run from before the perturbation rule existed (the paper run docs/runs/paper held
+#: before commit bfd600a; tests/data/README.md): read-only, copied before any change.
+OLD_RUN = ROOT / "tests" / "data" / "old_paper_run"
 
 
 def test_a_fresh_study_without_a_rule_draws_the_papers_perturbation():
@@ -113,7 +115,7 @@ def test_committed_run_keeps_its_rule_and_still_opens(tmp_path):
     run = tmp_path / "paper"
     run.mkdir()
     for name in ("config.yaml", "run.json"):
-        shutil.copy(PAPER_RUN / name, run / name)
+        shutil.copy(OLD_RUN / name, run / name)
     assert "rule" not in (run / "config.yaml").read_text()
     _, cfg = RunDir.open(run)  # the identity check passes: an absent rule was per_axis_mm
     assert cfg.simulator.perturbation.rule == "per_axis_mm"
@@ -124,14 +126,14 @@ def test_a_run_stored_with_a_null_rule_ran_per_axis_mm_and_still_opens(tmp_path)
     # as a run resolved while the field existed with null as its default wrote it
     run = tmp_path / "paper"
     run.mkdir()
-    shutil.copy(PAPER_RUN / "config.yaml", run / "config.yaml")
+    shutil.copy(OLD_RUN / "config.yaml", run / "config.yaml")
     text = (run / "config.yaml").read_text()
     (run / "config.yaml").write_text(
         text.replace(
             "    max_mm: 0.49\n", "    rule: null\n    max_mm: 0.49\n    bound_sigma: null\n"
         )
     )
-    meta = json.loads((PAPER_RUN / "run.json").read_text())
+    meta = json.loads((OLD_RUN / "run.json").read_text())
     meta["config_identity"]["simulator"]["perturbation"].update(rule=None, bound_sigma=None)
     meta["config_sha256"] = config_hash(meta["config_identity"])
     (run / "run.json").write_text(json.dumps(meta))
@@ -144,7 +146,7 @@ def test_a_run_stored_with_a_null_rule_ran_per_axis_mm_and_still_opens(tmp_path)
 
 def _old_run(tmp_path: Path) -> Path:
     run = tmp_path / "paper"
-    shutil.copytree(PAPER_RUN, run, ignore=shutil.ignore_patterns("replays", "*.png", "*.html"))
+    shutil.copytree(OLD_RUN, run)
     return run
 
 
@@ -208,8 +210,7 @@ def test_status_export_and_report_of_old_runs_name_the_rule_they_ran_with(tmp_pa
 
 
 def test_changing_the_rule_of_an_old_run_is_refused(tmp_path, capsys):
-    run = tmp_path / "paper"
-    shutil.copytree(PAPER_RUN, run, ignore=shutil.ignore_patterns("replays", "*.png", "*.html"))
+    run = _old_run(tmp_path)
     text = (run / "config.yaml").read_text()
     (run / "config.yaml").write_text(
         text.replace("    max_mm: 0.49\n", "    max_mm: 0.49\n    rule: per_axis_sigma\n")

@@ -150,7 +150,18 @@ def test_the_committed_paper_run_names_the_commit_that_made_it():
     import json
     from pathlib import Path
 
-    meta = json.loads((Path(__file__).parents[1] / "docs/runs/paper/run.json").read_text())
+    root = Path(__file__).parents[1]
+    # docs/runs/paper was run with provenance recording: at run time, from a clean tree
+    meta = json.loads((root / "docs/runs/paper/run.json").read_text())
+    assert meta["provenance"]["code"]["git"] == {
+        "commit": "e493806681ec4ec09d0089cc66142165324a9fe7",
+        "dirty": False,
+    }
     lines = provenance.describe(meta)
-    assert lines[0].split(", ")[1].startswith("git 424a54a9efb4")
-    assert any(line.startswith("recorded afterwards") for line in lines)
+    assert lines[0] == "pih_drake 0.1.0, git e493806681ec, Drake 1.51.1, Python 3.11.7"
+    assert not any(line.startswith("recorded") for line in lines)
+    # the run it replaced (tests/data/old_paper_run) had its provenance recorded afterwards
+    old = json.loads((root / "tests/data/old_paper_run/run.json").read_text())
+    lines = provenance.describe(old)
+    assert lines[0].split(", ")[1] == "git 424a54a9efb4 (dirty: not known)"
+    assert any(line.startswith("recorded afterwards (2026-12-18), from git") for line in lines)

@@ -200,14 +200,32 @@ def test_stop_now_without_resume_is_refused_in_one_line(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
+def _candidate_line(out: str, rank: int) -> str:
+    return next(line for line in out.splitlines() if line.startswith(f"  {rank} "))
+
+
 def test_status_of_the_archived_paper_run_shows_its_certified_set(capsys):
+    # docs/runs/paper: stopped by the rule; its leader failed confirmation, the third certified
     assert main(["status", str(ROOT / "docs" / "runs" / "paper")]) == 0
     out = capsys.readouterr().out
+    assert "604 learning simulations of at most 3000" in out.splitlines()[0]
+    assert (
+        "learning stopped after 604: top 3 unchanged over 2 checks; leader 1600 at 1.000 +- 0.013"
+        in out
+    )
+    first = _candidate_line(out, 1)
+    assert " 1600 " in first and first.endswith("178/180 confirmation failed after 140")
+    third = _candidate_line(out, 3)
+    assert " 1945 " in third and third.endswith("408/408 certified (368 fresh)")
+    assert "best so far: x_mm = -0.294, theta_deg = 28.636, phi_deg = 0.000" in out
+    assert "(grid index 1945; certified: success >= 99.0 % with 95.0 % confidence)" in out
+    # the run it replaced, from before the stopping rule: the fixed budget of 3000
+    assert main(["status", str(ROOT / "tests" / "data" / "old_paper_run")]) == 0
+    out = capsys.readouterr().out
     assert "learning stopped after 3000: the budget of 3000 simulations" in out
-    first = next(line for line in out.splitlines() if line.startswith("  1 "))
+    first = _candidate_line(out, 1)
     assert " 1830 " in first and first.endswith("388/388 certified (368 fresh)")
     assert "best so far: x_mm = -0.588, theta_deg = 28.636, phi_deg = 0.000" in out
-    assert "certified: success >= 99.0 % with 95.0 % confidence" in out
 
 
 def _lines(path: Path) -> int:

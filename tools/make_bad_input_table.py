@@ -369,7 +369,7 @@ CASES = [
     ("`learn --config` an empty file", ["learn", "--config", "empty.yaml"], None),
     # a Drake run of the earlier default cell (0.1 mm margins at 2 ms): not continued on today's
     (
-        "`learn --resume` of docs/runs/paper (a Drake run of the earlier default cell)",
+        "`learn --resume` of tests/data/old_paper_run (a Drake run of the earlier default cell)",
         ["learn", "--resume", "run", *FAST],
         lambda r: _old_drake_run(r),
     ),
@@ -377,9 +377,9 @@ CASES = [
 
 
 def _old_drake_run(run: Path) -> None:
+    """The paper run docs/runs/paper held before commit bfd600a (tests/data/README.md)."""
     shutil.rmtree(run)
-    keep = shutil.ignore_patterns("replays", "*.png", "*.html")
-    shutil.copytree(ROOT / "docs" / "runs" / "paper", run, ignore=keep)
+    shutil.copytree(ROOT / "tests" / "data" / "old_paper_run", run)
 
 
 def _scratch(tmp: Path) -> None:
