@@ -4,6 +4,7 @@ Run from the repository root (one core, low priority; about 5 minutes):
 
     nice python -m benchmarks.bench_stopping              # 20 seeds per landscape
     nice python -m benchmarks.bench_stopping --seeds 3    # smoke run
+    nice python -m benchmarks.bench_stopping --paper-only # the Drake replay alone (seconds)
 
 1. **Surrogate landscapes** (``benchmarks/lib/landscapes.py``, known truth). Per landscape and
    seed, one learning run as the study does it: the study's default learner
@@ -16,8 +17,10 @@ Run from the repository root (one core, low priority; about 5 minutes):
    Reported: simulations in all (learning + race), the true success of the chosen set,
    how often it was certified, and how often the rule's set is worse than the fixed
    budget's by more than 0.5 percentage points.
-2. **The committed paper study** (``docs/runs/paper``, Drake): its 3000 logged outcomes fed to a
-   fresh learner in the logged batches: where the rule stops, its candidates with their
+2. **The committed fixed-budget paper study** (``docs/runs/paper-method``, Drake, today's
+   defaults: the paper's method, learning all 3000 iterations; the default study,
+   docs/runs/paper, stopped by the rule and so has no fixed-budget log): its 3000 logged
+   outcomes fed to a fresh learner of its config in the logged batches: where the rule stops, its candidates with their
    reference success (the naive map of docs/paper_reproduction.md), and the race on them
    replayed from the committed re-sampling log (re-sampling seeds are keyed by grid point
    and repetition, so a candidate's logged episodes are the ones the rule's race would run).
@@ -310,7 +313,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=20, help="seeds per landscape")
     ap.add_argument("--iterations", type=int, default=3000, help="the fixed budget and cap")
     ap.add_argument("--batch", type=int, default=4, help="learner batch size (the paper run's)")
-    ap.add_argument("--paper", type=Path, default=ROOT / "docs" / "runs" / "paper")
+    ap.add_argument("--paper", type=Path, default=ROOT / "docs" / "runs" / "paper-method")
+    ap.add_argument("--paper-only", action="store_true", help="the Drake replay alone")
     args = ap.parse_args(argv)
     stop = StopConfig()
     print("# The learning stopping rule\n")
@@ -321,6 +325,8 @@ def main(argv: list[str] | None = None) -> int:
         ]
         paper_replay(stop, args.paper, maps)
         print()
+    if args.paper_only:
+        return 0
     t0 = time.perf_counter()
     rows = surrogate_table(args.seeds, stop, args.iterations, args.batch)
     print_surrogate(rows, stop, args.iterations)
