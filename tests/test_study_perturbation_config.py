@@ -201,7 +201,7 @@ def test_status_export_and_report_of_old_runs_name_the_rule_they_ran_with(tmp_pa
     assert err[1].startswith("note: the resolved scenario differs from the run's")
     assert err[1].endswith("the replays show this installation's physics")
     naive = tmp_path / "naive"  # a naive run of the same day (40 episodes)
-    shutil.copytree(ROOT / "docs" / "runs" / "paper-map-extra-2", naive)
+    shutil.copytree(ROOT / "tests" / "data" / "old_naive_run", naive)
     assert main(["report", str(naive)]) == 0
     assert (
         "- Perturbation N(0, 0.35 mm) per axis, redrawn beyond 0.49 mm (rule per_axis_mm;"

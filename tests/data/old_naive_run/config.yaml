@@ -1,0 +1,76 @@
+# Resolved config of a pih_drake naive run (python -m pih_drake.study).
+name: paper
+seed: 0
+iterations: 3000
+grid:
+  axes:
+  - name: x_mm
+    lo: -5.0
+    hi: 5.0
+    steps: 35
+  - name: theta_deg
+    lo: 0.0
+    hi: 30.0
+    steps: 23
+  - name: phi_deg
+    lo: 0.0
+    hi: 45.0
+    steps: 5
+  fixed:
+    y_mm: 10.0
+learner:
+  representation: kde
+  bandwidth:
+  - 0.2
+  - 0.93
+  - 8.18
+  bandwidth_selection: online_cv
+  cv_first: 500
+  adaptive_scales:
+  - 0.5
+  - 1.0
+  selection: weighted
+  z: 1.96
+  batch_size: 4
+  lookahead: 1
+  rolling_window: 150
+  checkpoint_every: 10
+simulator:
+  backend: drake
+  scenario: null
+  perturbation:
+    sigma_mm: 0.35
+    max_mm: 0.49
+  surrogate:
+    cost_s: 0.0
+  max_retries: 2
+  episode_timeout_s: 120.0
+execution:
+  executor: local
+  workers: 2
+  scheduler: null
+naive:
+  repeats: 20
+  points:
+  - 1487
+  - 1472
+  slices: null
+  batch_size: 64
+resample:
+  candidates: 10
+  mode: sequential
+  repeats: 500
+  target: 0.99
+  confidence: 0.95
+  max_per_candidate: 500
+  batch: 20
+  attempts: 2
+bandwidth:
+  repetitions: 5
+  samples: 5000
+report:
+  replays: true
+  bad_points: 3
+output:
+  root: runs
+  run_dir: runs/paper-map-extra2
