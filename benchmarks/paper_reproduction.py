@@ -334,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
         fig5,
         grid,
         mean,
-        f"Reference map (naive, {episodes}) and the studies' candidates",
+        f"Reference map (naive, {episodes}); the studies' candidates",
         contour=(0.95, 0.99),
         groups=tuple(groups),
         only_populated=True,
