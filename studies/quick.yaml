@@ -1,5 +1,5 @@
-# A first-contact study that ends with a certified parameter set: 1.3 min on the idle 2-core
-# machine with the fixed 400 iterations, about 1.0-1.1 min (estimated) with the stopping rule
+# A first-contact study that ends with a certified parameter set: 1.5 min (92 s, 378
+# simulations) on the idle 2-core machine with today's defaults and the stopping rule
 # (BENCHMARKS.md, "Studies" and "The learning stopping rule"; a loaded machine doubles it or more).
 #   python -m pih_drake.study learn --config quick        (or --config studies/quick.yaml)
 # Why these numbers (measured: BENCHMARKS.md, "Studies"):
@@ -14,7 +14,7 @@
 #   (cv_first; the default 500 would never be reached in 400 iterations): with the paper's
 #   fixed bandwidth the same study ended with a 28/30, uncertified choice, with the CV
 #   bandwidth with x = -0.29 mm, theta = 28.6 deg certified at 82/82 (one seed each, the
-#   simulator's first speed settings); today: x = -0.59 mm, theta = 28.6 deg, 82/82;
+#   simulator's first speed settings); today: x = -0.88 mm, theta = 28.6 deg, 82/82;
 # - re-sampling: sequential, certifying 95 % (the leader needs 72 fresh successes in a row),
 #   at most 100 episodes per candidate;
 # - learn.stop: the default rule (docs/study.md, "When learning stops") with a floor of 200
@@ -23,9 +23,10 @@
 #   two checks and the leader is within reach of 95 % and settled, its half-width at most
 #   3 x (1 - 0.95) = 0.15 (the default max_half_width, scaled with the target; a fixed 0.03
 #   kept this study at its 400 cap, the leader staying at +-0.05-0.08 after the bandwidth
-#   re-selection at 200). Measured (Drake, seed 0, BENCHMARKS.md): learning stops at the
-#   check at 300 (304 told), the race certifies x = -0.59 mm, theta = 28.6 deg at 82/82 as
-#   the fixed budget did; 426 simulations in all instead of 522.
+#   re-selection at 200). Measured (Drake, seed 0, today's defaults, BENCHMARKS.md): learning
+#   stops at the check at 252 (256 told), the race certifies x = -0.88 mm, theta = 28.6 deg
+#   at 82/82 (20 of 20 in the reference map); 378 simulations in all (the first releases'
+#   fixed budget: 522).
 name: quick
 iterations: 400
 grid:

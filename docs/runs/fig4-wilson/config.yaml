@@ -35,24 +35,41 @@ learner:
   lookahead: 1
   rolling_window: 150
   checkpoint_every: 10
+learn:
+  stop:
+    kind: iterations
+    floor: 600
+    every: 100
+    window: 2
+    top: 3
+    drift: 2
+    target: 0.99
+    max_half_width: null
+    slack: 0.01
+    candidates: 10
 simulator:
   backend: drake
   scenario: null
   perturbation:
     sigma_mm: 0.35
+    rule: per_axis_sigma
     max_mm: 0.49
+    bound_sigma: 1.0
   surrogate:
     cost_s: 0.0
+  force_limit_N: null
   max_retries: 2
   episode_timeout_s: 120.0
 execution:
   executor: local
-  workers: 1
+  workers: 2
   scheduler: null
 naive:
   repeats: 100
   points: null
+  slices: null
   batch_size: 64
+  stop_after_failures: null
 resample:
   candidates: 10
   mode: sequential
