@@ -74,8 +74,9 @@ THETA_DEG = (10.0, 30.0)
 #: The committed map's study seed (docs/runs/paper-map/config.yaml) and its per-point counts.
 MAP_SEED = 0
 MAP_CSV = bf.HERE.parent / "docs" / "runs" / "paper-map" / "naive.csv"
-#: The arm of the committed map (its settings: wide perturbation, 0.1 mm margins, 2 ms, 150 N).
-MAP_ARM = ("wide", "150N", "m01_2ms")
+#: The arm of the committed map (today's defaults: the paper's perturbation, margin 0 at 1 ms,
+#: 150 N; the first releases' map, in git history, was the arm wide/150N/m01_2ms).
+MAP_ARM = ("paper", "150N", "m0_1ms")
 #: Per-axis perturbation bounds, mm. The paper (section 5.2): each offset is drawn from
 #: N(0, 0.35 mm), "if this value exceeds plus/minus one standard deviation a new draw is
 #: made ... This results in a maximum translation of +-0.49 mm". ``paper`` reads the bound as

@@ -7,6 +7,7 @@ repetition); one test runs two real arms on one point in Drake.
 import itertools
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ import pytest
 from benchmarks import bench_band_arms as ba
 from benchmarks import bench_fidelity as bf
 from pih_drake.study.seeds import episode_seed
+
+ROOT = Path(__file__).resolve().parents[1]
 
 PAPER_M01 = ("paper", "150N", "m01_2ms")
 PAPER_M01_CAP = ("paper", "none", "m01_2ms")
@@ -215,10 +218,20 @@ def test_expected_sequential_episodes_against_every_order():
 def test_the_maps_cost_on_the_sub_grid():
     est = ba.map_estimate(ba.sub_grid(), 20)
     assert est["points"] == len(ba.sub_grid()) == 14 * 15
-    assert est["episodes_without_closing"] == 20 * est["points"]
-    assert 20 * est["points_all_success"] < est["episodes"] < 0.5 * est["episodes_without_closing"]
+    # the committed map closes a point at its 2nd failure, so fewer than 20 episodes each
+    assert est["episodes_without_closing"] <= 20 * est["points"]
+    assert 20 * est["points_all_success"] < est["episodes"] < est["episodes_without_closing"]
     thin = ba.map_estimate(ba.sub_grid(2), 20)
     assert thin["points"] == 7 * 8 and thin["episodes"] < est["episodes"]
+
+
+def test_the_committed_map_agrees_with_its_arm_of_the_committed_table():
+    """docs/runs/paper-map (today's defaults) and the arm paper/150N/m0_1ms of
+    docs/runs/band-arms ran the same episodes (the map's seeds), so the same points are at
+    20 of 20 on the thinned sub-grid."""
+    table = json.loads((ROOT / "docs" / "runs" / "band-arms" / "table.json").read_text())
+    arm = next(r for r in table if (r["perturbation"], r["stop"], r["contact"]) == ba.MAP_ARM)
+    assert ba.map_estimate(ba.sub_grid(2), 20)["points_all_success"] == arm["points_all_success"]
 
 
 def test_sub_grid_is_the_band_at_phi_0():
