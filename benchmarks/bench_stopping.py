@@ -319,10 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = StopConfig()
     print("# The learning stopping rule\n")
     if args.paper.is_dir():
-        maps = [
-            ROOT / "docs" / "runs" / n
-            for n in ("paper-map", "paper-map-extra", "paper-map-extra-2")
-        ]
+        maps = [ROOT / "docs" / "runs" / n for n in ("paper-map", "paper-map-extra")]
         paper_replay(stop, args.paper, maps)
         print()
     if args.paper_only:

@@ -260,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         "--extra",
         type=Path,
         nargs="*",
-        default=[p for p in map(_find, ("paper-map-extra", "paper-map-extra-2")) if p.is_dir()],
+        default=[p for p in map(_find, ("paper-map-extra",)) if p.is_dir()],
         help="naive runs of candidates off the mapped slices (their reference in Table 1)",
     )
     ap.add_argument("--out", type=Path, default=DOCS, help="folder of the figures and JSON")
