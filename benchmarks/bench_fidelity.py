@@ -451,6 +451,12 @@ CONVERGENCE = {
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
+    # is the 0.5 mm mesh converged? the same at half its hint
+    "m0_1ms_res025": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.00025},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
     # the contact of the first releases (0.1 mm margins, 2 ms): the default being replaced
     "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
     # why the step is 1 ms at margin 0: the same at 2 ms
@@ -475,6 +481,7 @@ COST_BASE = "m01_2ms"
 CONVERGENCE_ROWS = (
     ("step: 1 ms vs 0.5 ms, margin 0", "m0_05ms", "m0_1ms"),
     ("mesh: resolution hint 1 mm vs 0.5 mm, margin 0, 1 ms", "m0_1ms_res05", "m0_1ms"),
+    ("mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 1 ms", "m0_1ms_res025", "m0_1ms_res05"),
     (
         "the first releases' contact (0.1 mm margins, 2 ms) vs the reference",
         CONVERGED_REFERENCE,
