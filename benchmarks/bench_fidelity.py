@@ -641,7 +641,9 @@ def convergence(pairs: list[dict], workers: int, names: list[str], report_only: 
             n: [done[(f, key(p))] for p in pairs if (f, key(p)) in done] for n, f in full.items()
         }
     else:
-        first = [n for n in names if n in ("m0_1ms", "m0_05ms", "m01_2ms")]
+        # interleaved pair by pair: the rows of these come out comparable when cut short
+        pairwise = ("m0_1ms", "m0_05ms", "m01_2ms", "m0_1ms_res05", "m0_1ms_res025")
+        first = [n for n in names if n in pairwise]
         jobs = [(full[n], p) for p in pairs for n in first]
         jobs += [(full[n], p) for n in names if n not in first for p in pairs]
         rows = run_jobs({f: CONVERGENCE[n] for n, f in full.items()}, jobs, log, workers)
