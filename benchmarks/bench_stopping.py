@@ -18,10 +18,10 @@ Run from the repository root (one core, low priority; about 5 minutes):
    how often it was certified, and how often the rule's set is worse than the fixed
    budget's by more than 0.5 percentage points.
 2. **The committed fixed-budget paper study** (``docs/runs/paper-method``, Drake, today's
-   defaults: the paper's method, learning all 3000 iterations; the default study,
-   docs/runs/paper, stopped by the rule and so has no fixed-budget log): its 3000 logged
-   outcomes fed to a fresh learner of its config in the logged batches: where the rule stops, its candidates with their
-   reference success (the naive map of docs/paper_reproduction.md), and the race on them
+   defaults: the paper's method, all 3000 iterations; the default study, docs/runs/paper, was
+   stopped by the rule and so has no fixed-budget log): its 3000 logged outcomes fed to a
+   fresh learner of its config in the logged batches: where the rule stops, its candidates
+   with their reference success (the naive map of docs/paper_reproduction.md), and the race on them
    replayed from the committed re-sampling log (re-sampling seeds are keyed by grid point
    and repetition, so a candidate's logged episodes are the ones the rule's race would run).
 """
