@@ -424,11 +424,19 @@ def timing_sample(pairs: list[dict], n: int) -> list[dict]:
 
 # -- convergence ---------------------------------------------------------------------------
 #: Margin 0 on both contact geometries (scenario overrides).
-MARGIN_0 = {"contact.pipe.margin_m": 0.0, "contact.fitting.margin_m": 0.0}
+MARGIN_0 = {
+    "contact.pipe.margin_m": 0.0,
+    "contact.fitting.margin_m": 0.0,
+    "contact.pipe.radius_compensation": "none",
+}
 #: The contact of the first pih_drake releases: 0.1 mm margins at the 2 ms step.
 MARGIN_01_2MS = {
     "sim": {"time_step_s": 0.002},
-    "scenario": {"contact.pipe.margin_m": 1e-4, "contact.fitting.margin_m": 1e-4},
+    "scenario": {
+        "contact.pipe.margin_m": 1e-4,
+        "contact.fitting.margin_m": 1e-4,
+        "contact.pipe.radius_compensation": "none",
+    },
 }
 #: The paper's perturbation (each axis truncated at one sigma): the bound every convergence
 #: config names, so that the rows do not move when the default perturbation does.
@@ -457,6 +465,12 @@ CONVERGENCE = {
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.00025},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
+    # the 1 mm hint with the cylinder's radius compensated for its tessellation (mean width)
+    "m0_1ms_mw": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": {**MARGIN_0, "contact.pipe.radius_compensation": "mean_width"},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
     # the contact of the first releases (0.1 mm margins, 2 ms): the default being replaced
     "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
     # why the step is 1 ms at margin 0: the same at 2 ms
@@ -468,7 +482,11 @@ CONVERGENCE = {
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
     "m002_2ms": {
         "sim": {"time_step_s": 0.002},
-        "scenario": {"contact.pipe.margin_m": 2e-5, "contact.fitting.margin_m": 2e-5},
+        "scenario": {
+            "contact.pipe.margin_m": 2e-5,
+            "contact.fitting.margin_m": 2e-5,
+            "contact.pipe.radius_compensation": "none",
+        },
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
 }

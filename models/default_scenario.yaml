@@ -44,7 +44,12 @@ contact:
     # at the surface), i.e. a stiffness of E / radius per unit of penetration depth, chosen so
     # that penetrations stay at micrometres and square edges act square (docs/simulation.md).
     hydroelastic_modulus_Pa: 1.0e+11
-    resolution_hint_m: 0.001           # ~38-gon section: radius error 0.02 mm << clearance
+    resolution_hint_m: 0.001           # a 38-gon section (Drake: ceil(2 pi r / hint) vertices)
+    # The 38-gon's vertices lie on the radius and its flats 0.02 mm inside: its mean width is
+    # 0.014 mm short of the diameter, a bias on the 0.8 mm diametral clearance. mean_width
+    # hands Drake a radius 0.11 % larger so that the mean width is the diameter
+    # (docs/simulation.md, "Resolution hint").
+    radius_compensation: mean_width
     hunt_crossley_dissipation_s_m: 5.0
     # No margin: a margin makes the square edges act as a chamfer of its size and moves the
     # success region (docs/simulation.md); at margin 0 the step must be 1 ms (sim.time_step_s).
@@ -54,6 +59,7 @@ contact:
   fitting:                # rigid hydroelastic (hydroelastic_modulus_Pa: null)
     hydroelastic_modulus_Pa: null
     resolution_hint_m: null
+    radius_compensation: none           # the bore mesh sets its own polygon (fitting.bore_sides)
     hunt_crossley_dissipation_s_m: 5.0
     margin_m: 0.0
     mu_static: 0.3

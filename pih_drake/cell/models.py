@@ -81,11 +81,52 @@ def _inertial(m: float, pose: str, i: tuple[float, float, float]) -> str:
     )
 
 
+def cylinder_sides(radius_m: float, resolution_hint_m: float) -> int:
+    """Vertices on each circle of Drake's compliant cylinder mesh: ceil(2 pi r / hint), >= 3.
+
+    Checked against the mesh Drake builds (tests/test_cell_models.py).
+    """
+    return max(3, int(np.ceil(2.0 * np.pi * radius_m / resolution_hint_m - 1e-9)))
+
+
+def compensated_radius(radius_m: float, resolution_hint_m: float) -> float:
+    """The radius to hand Drake so that its tessellated cylinder has mean width 2 ``radius_m``.
+
+    Drake puts the n vertices of each circle on the given radius R, so the section is a
+    regular n-gon whose flats lie at R cos(pi / n): the pipe is thinner than R in every
+    direction but the n vertex ones. Its mean width (perimeter / pi, the mean over directions
+    of the extent that meets the bore wall) is 2 R (n / pi) sin(pi / n). This returns R such
+    that it equals the diameter, with n the side count at R itself.
+    """
+    n = cylinder_sides(radius_m, resolution_hint_m)
+    for _ in range(4):  # the enlarged radius may need one more side; settles at once
+        R = radius_m * (np.pi / n) / np.sin(np.pi / n)
+        n_R = cylinder_sides(R, resolution_hint_m)
+        if n_R == n:
+            return float(R)
+        n = n_R
+    raise ValueError(f"no consistent side count for radius {radius_m} m, hint {resolution_hint_m} m")
+
+
+def pipe_collision_radius(s: Scenario) -> float:
+    """The radius of the pipe's collision cylinder (``contact.pipe.radius_compensation``)."""
+    c = s.contact.pipe
+    if c.radius_compensation == "mean_width":
+        return compensated_radius(s.pipe.radius_m, c.resolution_hint_m)
+    return s.pipe.radius_m
+
+
 def pipe_sdf(s: Scenario) -> str:
-    """SDF of the pipe: a compliant-hydroelastic cylinder, body frame = P."""
+    """SDF of the pipe: a compliant-hydroelastic cylinder, body frame = P.
+
+    The visual and the inertia use ``pipe.radius_m``; the collision cylinder the radius of
+    :func:`pipe_collision_radius` (with ``mean_width``, 0.11 % larger at the 1 mm hint).
+    """
     r, length, m = s.pipe.radius_m, s.pipe.length_m, s.pipe.mass_kg
     centre = f"0 0 {_g(-length / 2)} 0 0 0"
     geom = f"<cylinder><radius>{_g(r)}</radius><length>{_g(length)}</length></cylinder>"
+    rc = pipe_collision_radius(s)
+    cgeom = f"<cylinder><radius>{_g(rc)}</radius><length>{_g(length)}</length></cylinder>"
     return f"""<?xml version="1.0"?>
 {_HEADER}<sdf version="1.9" xmlns:drake="http://drake.mit.edu">
   <model name="pipe">
@@ -99,7 +140,7 @@ def pipe_sdf(s: Scenario) -> str:
       </visual>
       <collision name="collision">
         <pose>{centre}</pose>
-        <geometry>{geom}</geometry>
+        <geometry>{cgeom}</geometry>
         {_proximity(s.contact.pipe, s.contact.point_stiffness_N_m)}
       </collision>
     </link>

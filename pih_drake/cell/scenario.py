@@ -160,6 +160,12 @@ class PartContact:
         margin_m: hydroelastic margin: contact constraints are formed this far before the
             surfaces touch, so a step of fast motion cannot overshoot into a sharp edge
             (docs/simulation.md).
+        radius_compensation: how a compliant cylinder's radius is handed to Drake, which
+            tessellates it with ``ceil(2 pi r / resolution_hint_m)`` vertices on the radius
+            (so its flats lie inside it): ``none`` hands the radius as it is; ``mean_width``
+            enlarges it so that the polygon's mean width (perimeter / pi) is the cylinder's
+            diameter, which removes the tessellation's bias on the clearance
+            (:func:`pih_drake.cell.models.compensated_radius`, docs/simulation.md).
     """
 
     hydroelastic_modulus_Pa: Annotated[float | None, between(0, 1e13, lo_open=True, null=True)]
@@ -168,8 +174,16 @@ class PartContact:
     margin_m: _size(0.01, lo_open=False)
     mu_static: _size(10.0, lo_open=False)
     mu_dynamic: _size(10.0, lo_open=False)
+    radius_compensation: Literal["none", "mean_width"]
 
     def __post_init__(self) -> None:
+        if self.radius_compensation != "none" and (
+            self.hydroelastic_modulus_Pa is None or self.resolution_hint_m is None
+        ):
+            raise ValueError(
+                "radius_compensation must be 'none' unless the part is compliant with a "
+                f"resolution_hint_m, got {self.radius_compensation!r}"
+            )
         if self.mu_dynamic > self.mu_static:
             # Plain ValueError: the loader prefixes the dotted path of the enclosing section.
             raise ValueError(f"mu_dynamic must be <= mu_static, got {self.mu_dynamic!r}")
