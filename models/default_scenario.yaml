@@ -44,12 +44,12 @@ contact:
     # at the surface), i.e. a stiffness of E / radius per unit of penetration depth, chosen so
     # that penetrations stay at micrometres and square edges act square (docs/simulation.md).
     hydroelastic_modulus_Pa: 1.0e+11
-    resolution_hint_m: 0.001           # a 38-gon section (Drake: ceil(2 pi r / hint) vertices)
-    # The 38-gon's vertices lie on the radius and its flats 0.02 mm inside: its mean width is
-    # 0.014 mm short of the diameter, a bias on the 0.8 mm diametral clearance. mean_width
-    # hands Drake a radius 0.11 % larger so that the mean width is the diameter
-    # (docs/simulation.md, "Resolution hint").
-    radius_compensation: mean_width
+    # 0.5 mm: a 76-gon section (Drake: ceil(2 pi r / hint) vertices). The mesh convergence of
+    # docs/simulation.md: 0.5 mm agrees with 0.25 mm on the fidelity set with no bias; the
+    # 1 mm hint loses successes against it (net +6 of 1260), and enlarging the 1 mm pipe to
+    # the 38-gon's mean width makes that worse (net +12), so the bias is not the radius.
+    resolution_hint_m: 0.0005
+    radius_compensation: none          # or mean_width (docs/simulation.md, "Resolution hint")
     hunt_crossley_dissipation_s_m: 5.0
     # No margin: a margin makes the square edges act as a chamfer of its size and moves the
     # success region (docs/simulation.md); at margin 0 the step must be 1 ms (sim.time_step_s).

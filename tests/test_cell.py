@@ -27,7 +27,12 @@ from pih_drake.cell.diagram import (
     set_grasp_offset,
     solve_pipe_pose,
 )
-from pih_drake.cell.models import part_model_texts
+from pih_drake.cell.models import (
+    compensated_radius,
+    cylinder_sides,
+    part_model_texts,
+    pipe_collision_radius,
+)
 from pih_drake.cell.scenario import MODELS_DIR, load_scenario
 from pih_drake.config import ConfigError
 
@@ -222,7 +227,8 @@ def test_part_sizes_read_back_from_the_built_plant_equal_the_scenario(cell):
     (pipe_geom,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("pipe"))
     cyl = inspector.GetShape(pipe_geom)
     assert isinstance(cyl, Cylinder)
-    assert cyl.radius() == s.pipe.radius_m and cyl.length() == s.pipe.length_m
+    assert cyl.radius() == pytest.approx(pipe_collision_radius(s), rel=1e-11)
+    assert cyl.length() == s.pipe.length_m
     props = inspector.GetProximityProperties(pipe_geom)
     assert (
         props.GetProperty("hydroelastic", "hydroelastic_modulus")
@@ -251,7 +257,51 @@ def test_part_sizes_read_back_from_the_built_plant_equal_the_scenario(cell):
     ]
     flats = np.hypot(inner[:, 0], inner[:, 1]).min() * np.cos(np.pi / s.fitting.bore_sides)
     assert flats == pytest.approx(s.fitting.bore_radius_m, abs=1e-12)
-    assert flats - cyl.radius() == pytest.approx(s.clearance_m, abs=1e-12)
+    assert flats - s.pipe.radius_m == pytest.approx(s.clearance_m, abs=1e-12)
+
+
+def _pipe_section(cell) -> np.ndarray:
+    """Radii and angles of the surface vertices of the pipe's hydroelastic mesh, as Drake built it."""
+    inspector = cell.scene_graph.model_inspector()
+    (gid,) = cell.plant.GetCollisionGeometriesForBody(cell.plant.GetBodyByName("pipe"))
+    mesh = inspector.maybe_get_hydroelastic_mesh(gid)
+    v = np.array([mesh.vertex(i) for i in range(mesh.num_vertices())])
+    r = np.hypot(v[:, 0], v[:, 1])
+    rim = v[r > 0.5 * r.max()]
+    return np.hypot(rim[:, 0], rim[:, 1]), np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 9))
+
+
+def test_pipe_mesh_is_drakes_76_gon_with_its_vertices_on_the_pipe_radius(cell):
+    s = cell.scenario
+    r, angles = _pipe_section(cell)
+    n = cylinder_sides(pipe_collision_radius(s), s.contact.pipe.resolution_hint_m)
+    assert len(angles) == n == 76  # the 0.5 mm hint on a 6 mm radius
+    assert s.contact.pipe.radius_compensation == "none"
+    assert np.allclose(r, s.pipe.radius_m, atol=1e-12)  # vertices on the radius, flats inside
+
+
+@pytest.mark.parametrize(
+    "radius_m,hint_m", [(0.006, 0.001), (0.006, 0.0005), (0.006, 0.00025), (0.004, 0.0013)]
+)
+def test_mean_width_radius_gives_drakes_polygon_the_pipes_mean_width(radius_m, hint_m):
+    from pydrake.geometry import AddCompliantHydroelasticProperties, ProximityProperties
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.multibody.tree import SpatialInertia
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.001)
+    body = plant.AddRigidBody("p", SpatialInertia.SolidCylinderWithMass(0.03, radius_m, 0.1, [0, 0, 1]))
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(hint_m, 1e11, props)
+    R = compensated_radius(radius_m, hint_m)
+    gid = plant.RegisterCollisionGeometry(body, RigidTransform(), Cylinder(R, 0.1), "c", props)
+    plant.Finalize()
+    mesh = scene_graph.model_inspector().maybe_get_hydroelastic_mesh(gid)
+    v = np.array([mesh.vertex(i) for i in range(mesh.num_vertices())])
+    rim = v[np.hypot(v[:, 0], v[:, 1]) > 0.5 * R]
+    n = len(np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 9)))
+    assert n == cylinder_sides(R, hint_m)
+    assert 2 * R * (n / np.pi) * np.sin(np.pi / n) == pytest.approx(2 * radius_m, abs=1e-12)
 
 
 def test_nominal_configuration_puts_pipe_end_face_coaxial_at_the_bore_entry(cell, ctx):
@@ -428,6 +478,10 @@ def test_bad_feeder_and_contact_values_name_the_field(tmp_path):
         load_scenario(_write(tmp_path, "feeder: {spring_stiffness_N_m: -5}\n"))
     with pytest.raises(ConfigError, match=r"contact\.fitting: mu_dynamic must be <= mu_static"):
         load_scenario(_write(tmp_path, "contact: {fitting: {mu_static: 0.2, mu_dynamic: 0.4}}\n"))
+    with pytest.raises(ConfigError, match=r"contact\.fitting: radius_compensation must be 'none'"):
+        load_scenario(_write(tmp_path, "contact: {fitting: {radius_compensation: mean_width}}\n"))
+    with pytest.raises(ConfigError, match=r"contact\.pipe\.radius_compensation must be one of"):
+        load_scenario(_write(tmp_path, "contact: {pipe: {radius_compensation: mean}}\n"))
     with pytest.raises(ConfigError, match=r"contact\.discrete_approximation must be one of"):
         load_scenario(_write(tmp_path, "contact: {discrete_approximation: tamsi}\n"))
 
