@@ -11,8 +11,10 @@ margins, force limit, perturbation bound), so its outcomes do not move with the 
   releases' reading), passed to the episode as its per-axis bound;
 - force stop: ``150N`` (the UR's default protective stop) or ``none`` (a cap at 300 N, so
   that nothing is forced through the edge);
-- contact: ``m01_2ms`` (both margins 0.1 mm at the 2 ms step, the first releases' contact) or
-  ``m0_1ms`` (margin 0 at 1 ms, the candidate new default).
+- contact: ``m01_2ms`` (both margins 0.1 mm at the 2 ms step, the first releases' contact),
+  ``m0_1ms`` (margin 0 at 1 ms with the 1 mm hint) or ``m0_1ms_res05`` (the same with the
+  0.5 mm hint: the default); ``--contacts`` runs some of them (a contact's arms share
+  episodes only among themselves), so the table is 2 x 2 per contact.
 
 Only "points at N of N" (every repetition a success) is wanted, so the episodes run
 sequentially per point, repetition-major in rounds: in round r every point still open in an
@@ -74,9 +76,10 @@ THETA_DEG = (10.0, 30.0)
 #: The committed map's study seed (docs/runs/paper-map/config.yaml) and its per-point counts.
 MAP_SEED = 0
 MAP_CSV = bf.HERE.parent / "docs" / "runs" / "paper-map" / "naive.csv"
-#: The arm of the committed map (today's defaults: the paper's perturbation, margin 0 at 1 ms,
-#: 150 N; the first releases' map, in git history, was the arm wide/150N/m01_2ms).
-MAP_ARM = ("paper", "150N", "m0_1ms")
+#: The arm of the committed map (today's defaults: the paper's perturbation, margin 0 at 1 ms
+#: with the 0.5 mm hint, 150 N; the first releases' map, in git history, was the arm
+#: wide/150N/m01_2ms).
+MAP_ARM = ("paper", "150N", "m0_1ms_res05")
 #: Per-axis perturbation bounds, mm. The paper (section 5.2): each offset is drawn from
 #: N(0, 0.35 mm), "if this value exceeds plus/minus one standard deviation a new draw is
 #: made ... This results in a maximum translation of +-0.49 mm". ``paper`` reads the bound as
@@ -89,6 +92,7 @@ WITH_STOP = "150N"
 CONTACT = {
     "m01_2ms": {k: bf.MARGIN_01_2MS[k] for k in ("sim", "scenario")},
     "m0_1ms": {k: bf.CONVERGENCE["m0_1ms"][k] for k in ("sim", "scenario")},
+    "m0_1ms_res05": {k: bf.CONVERGENCE["m0_1ms_res05"][k] for k in ("sim", "scenario")},
 }
 ARMS = tuple(itertools.product(PERTURBATION_MM, STOP_N, CONTACT))
 
@@ -442,7 +446,15 @@ def main(argv: list[str] | None = None) -> int:
         help="read this episode log (.jsonl or .jsonl.gz) with --report-only; its arms are "
         "matched by name whatever simulator code they were run with",
     )
+    ap.add_argument(
+        "--contacts",
+        nargs="+",
+        choices=list(CONTACT),
+        default=list(CONTACT),
+        help="the contact arms to run or report (default all)",
+    )
     a = ap.parse_args(argv)
+    arms = tuple(arm for arm in ARMS if arm[2] in a.contacts)
     if a.log is not None and not a.report_only:
         return _bad("--log is read-only: give it with --report-only")
     if a.log is not None and not a.log.is_file():
@@ -457,7 +469,7 @@ def main(argv: list[str] | None = None) -> int:
     points = sub_grid(a.every)
     est = map_estimate(points, a.reps)
     print(
-        f"{len(points)} points x {a.reps} repetitions x {len(ARMS)} arms; the map's arm "
+        f"{len(points)} points x {a.reps} repetitions x {len(arms)} arms; the map's arm "
         f"{'/'.join(MAP_ARM)} (docs/runs/paper-map) has {est['points_all_success']} points at "
         f"20 of 20 there and would cost {est['episodes']:.0f} episodes closed at the first "
         f"failure (of {est['episodes_without_closing']})",
@@ -466,7 +478,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.estimate:
         return 0
     tag = bf.code_hash()
-    confs = {arm: arm_config(*arm) for arm in ARMS}
+    confs = {arm: arm_config(*arm) for arm in arms}
     names = {arm: "-".join(arm) + "-" + bf.conf_hash(dict(c, code=tag)) for arm, c in confs.items()}
     log = a.log or bf.RESULTS / "band_arms.jsonl"
     print(f"log {log.name}", flush=True)
@@ -476,11 +488,15 @@ def main(argv: list[str] | None = None) -> int:
     if a.log is not None:
         sim.names = archived_names(sim.done, names)
     try:
-        ledger = run_rounds(points, a.reps, sim, None if a.report_only else _round_printer())
+        ledger = run_rounds(
+            points, a.reps, sim, None if a.report_only else _round_printer(), arms=arms
+        )
     finally:
         sim.close()
     rows = table(ledger)
     command = f"python -m benchmarks.bench_band_arms --every {a.every} --reps {a.reps}"
+    if set(a.contacts) != set(CONTACT):
+        command += " --contacts " + " ".join(a.contacts)
     print(markdown_table(rows, a.reps, command))
     if a.json:
         atomic_write_text(a.json, json.dumps(rows, indent=1))

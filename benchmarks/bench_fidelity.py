@@ -1,9 +1,10 @@
-"""Fidelity of a simulator configuration against the converged reference (margin 0, 1 ms).
+"""Fidelity of a simulator configuration against the converged reference (margin 0, 1 ms, 0.5 mm).
 
 A fixed, committed set of (parameters, seed) pairs, drawn the way a study draws them, is run
 with a candidate configuration and compared, pair by pair, with the stored outcomes of the
-reference configuration (``REFERENCE``: both hydroelastic margins 0, the 1 ms step, the 1 mm
-resolution hint, the paper's perturbation; the simulator's defaults since issue 23). The
+reference configuration (``REFERENCE``: both hydroelastic margins 0, the 1 ms step, the 0.5 mm
+resolution hint, the paper's perturbation; the simulator's defaults, which ``converge``
+checks). The
 wall-time ratio is measured in the same run, on a stratified sample of the set that is
 simulated with both configurations on the same worker, interleaved.
 
@@ -14,15 +15,19 @@ simulated with both configurations on the same worker, interleaved.
     python -m benchmarks.bench_fidelity make-set          # benchmarks/fidelity/set.csv
 
 ``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``, every config
-naming its step, margins and perturbation bound): the step row (1 ms against 0.5 ms), the
-mesh row (the pipe's resolution hint 1 mm against 0.5 mm, at 1 ms), the first releases'
-contact (0.1 mm margins at 2 ms) and a cheaper candidate against the reference, each as
+naming its step, margins, resolution hint and perturbation bound): the step row (1 ms against
+0.5 ms at the 0.5 mm hint), the mesh row (the pipe's resolution hint 0.5 mm against 0.25 mm,
+at 1 ms), the cheaper configurations tried against the reference (the 1 mm hint, with and
+without the mean-width radius; 2 ms; a 0.02 mm margin at 2 ms), the 1 mm hint's own step row
+and the first releases' contact (0.1 mm margins at 2 ms, 1 mm hint), each as
 agreement with its Wilson 95 % interval, successes lost and gained, per stratum and over the
 success strata, and the cost of each configuration against the first releases' per episode,
 measured in the same run on the same workers. ``--subset N`` takes a stratified subset of the
 set (``stratified_subset``); ``--report-only`` prints what the results file holds so far;
-``--configs`` runs some of them. ``reference`` writes the reference's outcomes (the same
-episodes as converge's ``m0_1ms``, read from its log when it ran) to reference.csv.
+``--configs`` runs some of them; ``--any-code`` (with ``--report-only``) reads episodes logged
+by other code too, printing the hashes read. ``reference`` writes the reference's outcomes
+(the same episodes as converge's ``m0_1ms_res05``, read from its log when it ran) to
+reference.csv.
 
 The set (``make-set``, deterministic): the chosen set of the first releases' paper study
 (x = -0.59 mm, theta = 28.6 deg, phi = 0) and its eight grid neighbours at phi = 0, 40 seeds
@@ -186,10 +191,10 @@ def _replace_path(obj, path: str, value):
     return dataclasses.replace(obj, **{head: value})
 
 
-def build_runner(conf: dict):
-    """An EpisodeRunner for ``{"sim": {...}, "scenario": {dotted: value}}`` overrides."""
+def resolve(conf: dict):
+    """The (scenario, sim settings) of ``{"sim": {...}, "scenario": {dotted: value}}``."""
     from pih_drake.cell.scenario import load_scenario
-    from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
+    from pih_drake.sim.runner import load_sim_settings
 
     st = load_sim_settings()
     fields = {f.name for f in dataclasses.fields(st)}
@@ -200,7 +205,32 @@ def build_runner(conf: dict):
     sc = load_scenario()
     for path, v in conf["scenario"].items():
         sc = _replace_path(sc, path, v)
-    return EpisodeRunner(sc, st)
+    return sc, st
+
+
+def build_runner(conf: dict):
+    """An EpisodeRunner for ``{"sim": {...}, "scenario": {dotted: value}}`` overrides."""
+    from pih_drake.sim.runner import EpisodeRunner
+
+    return EpisodeRunner(*resolve(conf))
+
+
+def is_the_default(conf: dict) -> bool:
+    """Whether ``conf`` is the simulator's defaults: its scenario, its settings and its
+    perturbation (the runner's own draw, checked on the set's first 200 seeds)."""
+    from pih_drake.sim.perturbation import SIGMA_MM, sample_perturbation
+
+    def effective(c: dict):
+        sc, st = resolve(c)  # a step of None is the scenario's own
+        return sc, dataclasses.replace(st, time_step_s=st.time_step_s or sc.sim.time_step_s)
+
+    if effective(conf) != effective({"sim": {}, "scenario": {}}):
+        return False
+    bound = conf.get("perturbation_max_mm")
+    seeds = range(SEED0, SEED0 + 200)
+    return bound is None or all(
+        sample_perturbation(k) == sample_perturbation(k, SIGMA_MM, bound) for k in seeds
+    )
 
 
 def conf_hash(conf: dict) -> str:
@@ -429,13 +459,14 @@ MARGIN_0 = {
     "contact.fitting.margin_m": 0.0,
     "contact.pipe.radius_compensation": "none",
 }
-#: The contact of the first pih_drake releases: 0.1 mm margins at the 2 ms step.
+#: The contact of the first pih_drake releases: 0.1 mm margins at the 2 ms step, 1 mm hint.
 MARGIN_01_2MS = {
     "sim": {"time_step_s": 0.002},
     "scenario": {
         "contact.pipe.margin_m": 1e-4,
         "contact.fitting.margin_m": 1e-4,
         "contact.pipe.radius_compensation": "none",
+        "contact.pipe.resolution_hint_m": 0.001,
     },
 }
 #: The paper's perturbation (each axis truncated at one sigma): the bound every convergence
@@ -444,16 +475,7 @@ PAPER_BOUND_MM = 0.35
 #: The convergence configurations, each naming its step, margins and perturbation (the speed
 #: rules of the sim settings kept: the start clearance, 0.5 mm, stays >= every margin here).
 CONVERGENCE = {
-    "m0_1ms": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": dict(MARGIN_0),
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
-    "m0_05ms": {
-        "sim": {"time_step_s": 0.0005},
-        "scenario": dict(MARGIN_0),
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    # the reference and the default: margin 0, 1 ms, the 0.5 mm hint
     "m0_1ms_res05": {
         "sim": {"time_step_s": 0.001},
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
@@ -465,18 +487,40 @@ CONVERGENCE = {
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.00025},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
-    # the 1 mm hint with the cylinder's radius compensated for its tessellation (mean width)
-    "m0_1ms_mw": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": {**MARGIN_0, "contact.pipe.radius_compensation": "mean_width"},
+    # is the 1 ms step converged? the reference at half its step
+    "m0_05ms_res05": {
+        "sim": {"time_step_s": 0.0005},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
-    # the contact of the first releases (0.1 mm margins, 2 ms): the default being replaced
+    # the 1 mm hint (the default before the 0.5 mm one), and its step row
+    "m0_1ms": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
+    "m0_05ms": {
+        "sim": {"time_step_s": 0.0005},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
+    # a cheaper candidate: the 1 mm hint with the cylinder's radius compensated for its
+    # tessellation (the 38-gon's mean width made the pipe's diameter)
+    "m0_1ms_mw": {
+        "sim": {"time_step_s": 0.001},
+        "scenario": {
+            **MARGIN_0,
+            "contact.pipe.resolution_hint_m": 0.001,
+            "contact.pipe.radius_compensation": "mean_width",
+        },
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
+    # the contact of the first releases (0.1 mm margins, 2 ms, the 1 mm hint)
     "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
     # why the step is 1 ms at margin 0: the same at 2 ms
     "m0_2ms": {
         "sim": {"time_step_s": 0.002},
-        "scenario": dict(MARGIN_0),
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
@@ -486,30 +530,42 @@ CONVERGENCE = {
             "contact.pipe.margin_m": 2e-5,
             "contact.fitting.margin_m": 2e-5,
             "contact.pipe.radius_compensation": "none",
+            "contact.pipe.resolution_hint_m": 0.0005,
         },
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
 }
-#: The chosen reference: margin 0 at 1 ms with the 1 mm resolution hint, the coarse end of both
-#: convergence rows (it is the reference only while both rows show it converged).
-CONVERGED_REFERENCE = "m0_1ms"
+#: The chosen reference: margin 0 at 1 ms with the 0.5 mm resolution hint, the coarse end of
+#: both convergence rows (it is the reference only while both rows show it converged). It is
+#: also the simulator's default: no cheaper configuration tried agrees with it without bias.
+CONVERGED_REFERENCE = "m0_1ms_res05"
 #: The configuration the costs are measured against (the first releases' default).
 COST_BASE = "m01_2ms"
 #: The rows printed: (label, reference config, candidate config).
 CONVERGENCE_ROWS = (
-    ("step: 1 ms vs 0.5 ms, margin 0", "m0_05ms", "m0_1ms"),
-    ("mesh: resolution hint 1 mm vs 0.5 mm, margin 0, 1 ms", "m0_1ms_res05", "m0_1ms"),
-    ("mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 1 ms", "m0_1ms_res025", "m0_1ms_res05"),
+    ("step: 1 ms vs 0.5 ms, margin 0, 0.5 mm hint", "m0_05ms_res05", CONVERGED_REFERENCE),
     (
-        "the first releases' contact (0.1 mm margins, 2 ms) vs the reference",
+        "mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 1 ms",
+        "m0_1ms_res025",
+        CONVERGED_REFERENCE,
+    ),
+    ("mesh: resolution hint 1 mm vs the reference (0.5 mm)", CONVERGED_REFERENCE, "m0_1ms"),
+    (
+        "candidate: 1 mm hint, mean-width radius, vs the reference",
+        CONVERGED_REFERENCE,
+        "m0_1ms_mw",
+    ),
+    ("step: 1 ms vs 0.5 ms, margin 0, 1 mm hint", "m0_05ms", "m0_1ms"),
+    (
+        "the first releases' contact (0.1 mm margins, 2 ms, 1 mm hint) vs the reference",
         CONVERGED_REFERENCE,
         "m01_2ms",
     ),
-    ("step: 2 ms vs 1 ms, margin 0", CONVERGED_REFERENCE, "m0_2ms"),
+    ("step: 2 ms vs 1 ms, margin 0, 0.5 mm hint", CONVERGED_REFERENCE, "m0_2ms"),
     ("candidate: 0.02 mm margins at 2 ms vs the reference", CONVERGED_REFERENCE, "m002_2ms"),
 )
 #: The reference of ``reference`` and ``compare``: the converged configuration (margin 0 at
-#: 1 ms, the 1 mm resolution hint, the paper's perturbation), which is also the default now.
+#: 1 ms, the 0.5 mm resolution hint, the paper's perturbation), which is also the default.
 REFERENCE = CONVERGENCE[CONVERGED_REFERENCE]
 #: The first releases' contact (0.1 mm margins, 2 ms) with the paper's perturbation:
 #: "baseline" in the timings of ``compare``.
@@ -615,6 +671,16 @@ def _tally_line(t: dict) -> str:
 def print_convergence(results: dict[str, list[dict]]) -> dict:
     """Print the convergence rows and the cost of each config against the default; return them."""
     out: dict = {"rows": {}, "cost_vs_default": {}}
+    out["reference_is_default"] = is_the_default(REFERENCE)
+    print(
+        f"the reference ({CONVERGED_REFERENCE}) "
+        + (
+            "is the simulator's defaults (scenario, settings and perturbation): the default "
+            "agrees with it by construction"
+            if out["reference_is_default"]
+            else "is NOT the simulator's defaults: compare the default against it"
+        )
+    )
     for label, ref_name, cand_name in CONVERGENCE_ROWS:
         t = compare_outcomes(results.get(ref_name, []), results.get(cand_name, []))
         out["rows"][label] = t
@@ -641,13 +707,18 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
     return out
 
 
-def convergence(pairs: list[dict], workers: int, names: list[str], report_only: bool) -> dict:
+def convergence(
+    pairs: list[dict], workers: int, names: list[str], report_only: bool, any_code: bool = False
+) -> dict:
     """Run (or, ``report_only``, read) the convergence configs on ``pairs`` and print the rows.
 
     The episodes go to one resumable JSONL log; each config's name there carries the hash of
     its overrides and of the simulator's code, so a code change starts afresh. The configs
     run interleaved pair by pair on the same workers (their costs are comparable), in the
-    order of ``names`` (the first rows first when the run is cut short).
+    order of ``names`` (the first rows first when the run is cut short). ``any_code`` (with
+    ``report_only``) reads each config's episodes whatever code and override hash they were
+    logged with, and prints the hashes it read: for logs gathered across commits whose
+    changes leave those configs' episodes as they were.
     """
     tag = code_hash()
     full = {n: f"{n}-{conf_hash(dict(CONVERGENCE[n], code=tag))}" for n in names}
@@ -655,12 +726,31 @@ def convergence(pairs: list[dict], workers: int, names: list[str], report_only: 
     print(f"convergence on {len(pairs)} pairs, log {log.name}: {full}")
     if report_only:
         done = read_log(log)
-        results = {
-            n: [done[(f, key(p))] for p in pairs if (f, key(p)) in done] for n, f in full.items()
-        }
+        if any_code:
+            by_name: dict = {}
+            for (f, k), d in done.items():
+                by_name.setdefault(f.rsplit("-", 1)[0], {})[k] = (f, d)
+            results, used = {}, {}
+            for n in names:
+                got = [by_name.get(n, {}).get(key(p)) for p in pairs]
+                results[n] = [g[1] for g in got if g]
+                used[n] = sorted({g[0] for g in got if g})
+            print("read whatever the code (--any-code):", used)
+        else:
+            results = {
+                n: [done[(f, key(p))] for p in pairs if (f, key(p)) in done]
+                for n, f in full.items()
+            }
     else:
         # interleaved pair by pair: the rows of these come out comparable when cut short
-        pairwise = ("m0_1ms", "m0_05ms", "m01_2ms", "m0_1ms_res05", "m0_1ms_res025")
+        pairwise = (
+            "m0_1ms_res05",
+            "m0_05ms_res05",
+            "m0_1ms_res025",
+            "m0_1ms",
+            "m0_05ms",
+            "m01_2ms",
+        )
         first = [n for n in names if n in pairwise]
         jobs = [(full[n], p) for p in pairs for n in first]
         jobs += [(full[n], p) for n in names if n not in first for p in pairs]
@@ -699,6 +789,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--report-only", action="store_true", help="converge: report the logged episodes only"
     )
+    ap.add_argument(
+        "--any-code",
+        action="store_true",
+        help="converge --report-only: read each config's episodes whatever code they ran with",
+    )
     a = ap.parse_args(argv)
 
     if a.command == "make-set":
@@ -718,7 +813,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "converge":
         if a.subset:
             pairs = stratified_subset(pairs, a.subset)
-        summary = convergence(pairs, a.workers, a.configs, a.report_only)
+        summary = convergence(pairs, a.workers, a.configs, a.report_only, a.any_code)
         if a.json:
             a.json.write_text(json.dumps(summary, indent=1))
         return 0

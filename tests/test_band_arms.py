@@ -51,19 +51,32 @@ def _points(n: int = 2):
 
 
 def test_arms_name_step_margins_force_limit_and_perturbation_bound():
-    assert len(ba.ARMS) == 8
+    assert len(ba.ARMS) == 12
     assert {a[0] for a in ba.ARMS} == {"paper", "wide"}
-    assert {a[2] for a in ba.ARMS} == {"m01_2ms", "m0_1ms"}
+    assert {a[2] for a in ba.ARMS} == {"m01_2ms", "m0_1ms", "m0_1ms_res05"}
     c = ba.arm_config("paper", "none", "m0_1ms")
     assert c == {
         "sim": {"time_step_s": 0.001, "force_limit_N": 300.0},
-        "scenario": {"contact.pipe.margin_m": 0.0, "contact.fitting.margin_m": 0.0},
+        "scenario": {
+            "contact.pipe.margin_m": 0.0,
+            "contact.fitting.margin_m": 0.0,
+            "contact.pipe.radius_compensation": "none",
+            "contact.pipe.resolution_hint_m": 0.001,
+        },
         "perturbation_max_mm": 0.35,
     }
+    c = ba.arm_config("paper", "150N", "m0_1ms_res05")
+    assert c["scenario"]["contact.pipe.resolution_hint_m"] == 0.0005
+    assert bf.is_the_default(dict(c, sim={"time_step_s": 0.001}))  # the map's arm: the defaults
     c = ba.arm_config("wide", "150N", "m01_2ms")
     assert c == {
         "sim": {"time_step_s": 0.002, "force_limit_N": 150.0},
-        "scenario": {"contact.pipe.margin_m": 1e-4, "contact.fitting.margin_m": 1e-4},
+        "scenario": {
+            "contact.pipe.margin_m": 1e-4,
+            "contact.fitting.margin_m": 1e-4,
+            "contact.pipe.radius_compensation": "none",
+            "contact.pipe.resolution_hint_m": 0.001,
+        },
         "perturbation_max_mm": 0.49,
     }
 
@@ -127,7 +140,7 @@ def test_every_arm_gets_the_maps_seeds():
         # the wide 150 N arms close i at once and run j; the others take j's episodes (the
         # same offsets at j) and simulate (i, 0): the stop fired, the offsets differ at i
         assert set(seeds) == ({(i, 0), (j, 0), (j, 1)} if a[:2] == ("wide", "150N") else {(i, 0)})
-    assert [t["points_all_success"] for t in ba.table(led)] == [1] * 8
+    assert [t["points_all_success"] for t in ba.table(led)] == [1] * len(ba.ARMS)
 
 
 def _logging(outcomes: dict, log: dict, kill_after: int | None = None):
@@ -294,5 +307,7 @@ def test_an_archived_log_is_read_compressed_and_its_arms_matched_by_prefix(tmp_p
     matched = ba.archived_names(done, names)
     assert matched[("paper", "150N", "m0_1ms")] == "paper-150N-m0_1ms-aaaaaaaaaaaa"
     assert matched[("wide", "none", "m01_2ms")] == "wide-none-m01_2ms-bbbbbbbbbbbb"
+    # m0_1ms is not a prefix of m0_1ms_res05's name: that arm is not in the archive
+    assert matched[("paper", "150N", "m0_1ms_res05")] == "paper-150N-m0_1ms_res05-ffffffffffff"
     # an arm the archive lacks keeps today's name (its points are then simply not logged)
     assert matched[("paper", "none", "m0_1ms")] == "paper-none-m0_1ms-ffffffffffff"

@@ -290,7 +290,9 @@ def test_mean_width_radius_gives_drakes_polygon_the_pipes_mean_width(radius_m, h
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.001)
-    body = plant.AddRigidBody("p", SpatialInertia.SolidCylinderWithMass(0.03, radius_m, 0.1, [0, 0, 1]))
+    body = plant.AddRigidBody(
+        "p", SpatialInertia.SolidCylinderWithMass(0.03, radius_m, 0.1, [0, 0, 1])
+    )
     props = ProximityProperties()
     AddCompliantHydroelasticProperties(hint_m, 1e11, props)
     R = compensated_radius(radius_m, hint_m)

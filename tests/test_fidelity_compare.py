@@ -1,5 +1,6 @@
 """The fidelity benchmark's comparison logic, on a tiny stored set (no simulation)."""
 
+import json
 from collections import Counter
 from pathlib import Path
 
@@ -59,9 +60,42 @@ def test_stratified_subset_keeps_the_strata_shares_of_the_fidelity_set():
 
 def test_convergence_rows_are_printed_from_the_results(capsys):
     rows = _tiny()
-    out = bf.print_convergence({"m0_05ms": rows["ref"], "m0_1ms": rows["cand"]})
-    step = out["rows"][bf.CONVERGENCE_ROWS[0][0]]
+    label, ref_name, cand_name = bf.CONVERGENCE_ROWS[0]  # the step row at the reference's mesh
+    out = bf.print_convergence({ref_name: rows["ref"], cand_name: rows["cand"]})
+    step = out["rows"][label]
     assert (step["agree"], step["lost"], step["gained"]) == (3, 1, 2)
     text = capsys.readouterr().out
     assert "3/6 = 0.500" in text and "lost 1, gained 2 (net -1)" in text
     assert "no pairs run by both yet" in text  # the mesh row has no results
+
+
+def test_the_fidelity_reference_is_the_simulators_default_and_the_1_mm_hint_is_not():
+    assert bf.is_the_default(bf.REFERENCE)
+    assert not bf.is_the_default(bf.CONVERGENCE["m0_1ms"])  # another mesh
+    assert not bf.is_the_default(bf.CONVERGENCE["m0_05ms_res05"])  # another step
+    assert not bf.is_the_default(dict(bf.REFERENCE, perturbation_max_mm=0.49))  # wider draw
+
+
+def test_report_only_with_any_code_reads_episodes_logged_by_other_code(
+    tmp_path, monkeypatch, capsys
+):
+    rows = _tiny()
+    log = tmp_path / "fidelity_converge.jsonl"
+    with log.open("w") as f:
+        for name, rs in (
+            ("m0_05ms_res05-aaaaaaaaaaaa", rows["ref"]),
+            ("m0_1ms_res05-bbbbbbbbbbbb", rows["cand"]),
+        ):
+            for r in rs:
+                f.write(json.dumps(dict(r, config=name)) + "\n")
+    monkeypatch.setattr(bf, "RESULTS", tmp_path)
+    pairs = [
+        {k: r[k] for k in ("stratum", "x_mm", "theta_deg", "phi_deg", "y_mm", "seed")}
+        for r in rows["ref"]
+    ]
+    names = ["m0_1ms_res05", "m0_05ms_res05"]
+    strict = bf.convergence(pairs, 1, names, report_only=True)
+    assert strict["rows"][bf.CONVERGENCE_ROWS[0][0]]["n"] == 0  # other code: not read
+    loose = bf.convergence(pairs, 1, names, report_only=True, any_code=True)
+    assert loose["rows"][bf.CONVERGENCE_ROWS[0][0]]["agree"] == 3
+    assert "m0_05ms_res05-aaaaaaaaaaaa" in capsys.readouterr().out

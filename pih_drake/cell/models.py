@@ -105,7 +105,9 @@ def compensated_radius(radius_m: float, resolution_hint_m: float) -> float:
         if n_R == n:
             return float(R)
         n = n_R
-    raise ValueError(f"no consistent side count for radius {radius_m} m, hint {resolution_hint_m} m")
+    raise ValueError(
+        f"no consistent side count for radius {radius_m} m, hint {resolution_hint_m} m"
+    )
 
 
 def pipe_collision_radius(s: Scenario) -> float:
