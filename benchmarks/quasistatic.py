@@ -93,19 +93,24 @@ STARTS = ("wall", "centre")
 
 
 def rig_scenario(
-    mu: float, margin_m: float | None = None, time_step_s: float | None = None
+    mu: float,
+    margin_m: float | None = None,
+    time_step_s: float | None = None,
+    resolution_hint_m: float | None = None,
 ) -> Scenario:
     """The default scenario with friction mu on both parts and the rig's deeper bore
-    (and, if given, another hydroelastic margin on both parts and another plant step)."""
+    (and, if given, another hydroelastic margin on both parts, another plant step and another
+    resolution hint of the pipe)."""
     s = load_scenario()
 
     def with_mu(c: PartContact) -> PartContact:
         c = dataclasses.replace(c, mu_static=mu, mu_dynamic=mu)
         return c if margin_m is None else dataclasses.replace(c, margin_m=margin_m)
 
-    contact = dataclasses.replace(
-        s.contact, pipe=with_mu(s.contact.pipe), fitting=with_mu(s.contact.fitting)
-    )
+    pipe = with_mu(s.contact.pipe)
+    if resolution_hint_m is not None:
+        pipe = dataclasses.replace(pipe, resolution_hint_m=resolution_hint_m)
+    contact = dataclasses.replace(s.contact, pipe=pipe, fitting=with_mu(s.contact.fitting))
     fitting = dataclasses.replace(s.fitting, bore_depth_m=BORE_DEPTH_M)
     sim = s.sim if time_step_s is None else dataclasses.replace(s.sim, time_step_s=time_step_s)
     return dataclasses.replace(s, contact=contact, fitting=fitting, sim=sim)
@@ -122,6 +127,7 @@ class Rig:
         speed_m_s: float,
         margin_m: float | None = None,
         time_step_s: float | None = None,
+        resolution_hint_m: float | None = None,
     ) -> None:
         import pydrake.all as d
 
@@ -129,7 +135,7 @@ class Rig:
 
         self.d = d
         self.mu, self.speed = mu, speed_m_s
-        s = self.scenario = rig_scenario(mu, margin_m, time_step_s)
+        s = self.scenario = rig_scenario(mu, margin_m, time_step_s, resolution_hint_m)
         self.r, self.R = s.pipe.radius_m, s.fitting.bore_radius_m
         assert self.r == RIG_R_M, "the rig's analysis assumes the default pipe radius"
         tmp = Path(tempfile.mkdtemp(prefix="pih_quasistatic_"))
@@ -735,10 +741,12 @@ class Variant:
     Attributes:
         margin_m: hydroelastic margin on both parts (m).
         time_step_s: the plant's time step (s).
+        resolution_hint_m: the pipe's mesh resolution hint (m).
     """
 
     margin_m: float | None = None
     time_step_s: float | None = None
+    resolution_hint_m: float | None = None
 
 
 #: Simulated variants: the cell's settings (models/default_scenario.yaml as it is), and the
@@ -746,7 +754,7 @@ class Variant:
 #: changed.
 VARIANTS = {
     "cell": Variant(),
-    "margins 0.1 mm at 2 ms": Variant(margin_m=1.0e-4, time_step_s=0.002),
+    "margins 0.1 mm at 2 ms": Variant(margin_m=1.0e-4, time_step_s=0.002, resolution_hint_m=1e-3),
 }
 
 
@@ -754,7 +762,7 @@ def settings_tag(v: Variant, mu: float) -> str:
     """Cache tag of a variant at friction mu: its margin and step, readable, and a digest of
     the rig's whole resolved scenario and rig constants, so that a case cached under other
     settings (a changed default) is never reused."""
-    s = rig_scenario(mu, v.margin_m, v.time_step_s)
+    s = rig_scenario(mu, v.margin_m, v.time_step_s, v.resolution_hint_m)
     text = json.dumps(dict(scenario=to_dict(s), rig=rig_constants()), sort_keys=True, default=str)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     return (
@@ -767,7 +775,7 @@ def variant_name(name: str, v: Variant) -> str:
     """The printed name of a variant: the cell's says its settings, which follow the default."""
     if name != "cell":
         return name
-    s = rig_scenario(0.3, v.margin_m, v.time_step_s)
+    s = rig_scenario(0.3, v.margin_m, v.time_step_s, v.resolution_hint_m)
     return f"cell (margins {s.contact.pipe.margin_m * 1e3:g} mm at {s.sim.time_step_s * 1e3:g} ms)"
 
 
@@ -784,7 +792,7 @@ def run_variant(name: str, v: Variant, quick: bool, speed: float, mesh: dict) ->
             rec = json.loads(key.read_text())
         else:
             if mu not in rigs:
-                rigs[mu] = Rig(mu, speed, v.margin_m, v.time_step_s)
+                rigs[mu] = Rig(mu, speed, v.margin_m, v.time_step_s, v.resolution_hint_m)
             rec = rigs[mu].run(th, L, start)
             tmp = key.with_suffix(".tmp")
             tmp.write_text(json.dumps(rec))
