@@ -256,4 +256,4 @@ def test_the_committed_paper_study_s_stop_is_a_function_of_its_log():
     assert d.reason == stage["stop_reason"]
     lead = grid.params(d.check.top[0])
     assert (round(lead.x_mm, 2), round(lead.theta_deg, 1), lead.phi_deg) == (-1.18, 28.6, 0.0)
-    assert d.check.in_consideration == 245
+    assert d.check.in_consideration == 362

@@ -164,12 +164,12 @@ def test_force_limit_on_the_committed_paper_run(tmp_path):
     assert main(["report", str(PAPER_RUN), "--force-limit", "120", "--out", str(out)]) == 0
     assert _tree(PAPER_RUN) == before  # nothing written into docs/runs/paper
     text = (out / "report.md").read_text()
-    assert "learn: 17 of 301 successes (604 episodes) become failures" in text
-    assert "resample: 49 of 903 successes (908 episodes) become failures" in text
-    assert "The relabelled map ranks best: 1945 (x -0.29, theta 28.64, phi 0.00" in text
-    # the certified set keeps all its successes: none of them passed 120 N
-    assert "| 3 | 1945 | -0.294 | 28.636 | 0.00 |" in text
-    assert "| 100.0 +- 0.0 (n=408) | 5 / 35 |" in text
+    assert "learn: 26 of 295 successes (604 episodes) become failures" in text
+    assert "resample: 25 of 864 successes (868 episodes) become failures" in text
+    assert "The relabelled map ranks best: 1601 (x -1.18, theta 28.64, phi 11.25" in text
+    # the certified set bears on the edge (median peak 56 N): 5 of its 408 passed 120 N
+    assert "| 2 | 1585 | -1.176 | 24.545 | 0.00 |" in text
+    assert "| 98.8 +- 1.1 (n=408) | 56 / 118 |" in text
     assert not list(tmp_path.glob(".*tmp*"))
 
 

@@ -162,7 +162,7 @@ def test_an_old_drake_run_is_not_continued_on_todays_physics(tmp_path, capsys):
         err = capsys.readouterr().err.splitlines()
         assert len(err) == 1, err
         assert "the resolved scenario differs from the run's" in err[0]
-        assert "first contact.pipe.margin_m: 0.0001 then, now 0.0" in err[0]
+        assert "first contact.pipe.resolution_hint_m: 0.001 then, now 0.0005" in err[0]
         assert err[0].endswith(
             "a run keeps its physics (continue it with the pih_drake that"
             " started it, or start a new run)"

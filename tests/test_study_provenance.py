@@ -154,11 +154,11 @@ def test_the_committed_paper_run_names_the_commit_that_made_it():
     # docs/runs/paper was run with provenance recording: at run time, from a clean tree
     meta = json.loads((root / "docs/runs/paper/run.json").read_text())
     assert meta["provenance"]["code"]["git"] == {
-        "commit": "e493806681ec4ec09d0089cc66142165324a9fe7",
+        "commit": "b98d90ba60324b7e6fb3bda4a000482844ccadae",
         "dirty": False,
     }
     lines = provenance.describe(meta)
-    assert lines[0] == "pih_drake 0.1.0, git e493806681ec, Drake 1.51.1, Python 3.11.7"
+    assert lines[0] == "pih_drake 0.1.0, git b98d90ba6032, Drake 1.51.1, Python 3.11.7"
     assert not any(line.startswith("recorded") for line in lines)
     # the run it replaced (tests/data/old_paper_run) had its provenance recorded afterwards
     old = json.loads((root / "tests/data/old_paper_run/run.json").read_text())

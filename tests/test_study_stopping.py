@@ -205,20 +205,20 @@ def _candidate_line(out: str, rank: int) -> str:
 
 
 def test_status_of_the_archived_paper_run_shows_its_certified_set(capsys):
-    # docs/runs/paper: stopped by the rule; its leader failed confirmation, the third certified
+    # docs/runs/paper: stopped by the rule; its leader failed confirmation, the second certified
     assert main(["status", str(ROOT / "docs" / "runs" / "paper")]) == 0
     out = capsys.readouterr().out
     assert "604 learning simulations of at most 3000" in out.splitlines()[0]
     assert (
-        "learning stopped after 604: top 3 unchanged over 2 checks; leader 1600 at 1.000 +- 0.013"
+        "learning stopped after 604: top 3 unchanged over 2 checks; leader 1600 at 1.000 +- 0.010"
         in out
     )
     first = _candidate_line(out, 1)
-    assert " 1600 " in first and first.endswith("178/180 confirmation failed after 140")
-    third = _candidate_line(out, 3)
-    assert " 1945 " in third and third.endswith("408/408 certified (368 fresh)")
-    assert "best so far: x_mm = -0.294, theta_deg = 28.636, phi_deg = 0.000" in out
-    assert "(grid index 1945; certified: success >= 99.0 % with 95.0 % confidence)" in out
+    assert " 1600 " in first and first.endswith("137/140 confirmation failed after 100")
+    second = _candidate_line(out, 2)
+    assert " 1585 " in second and second.endswith("408/408 certified (368 fresh)")
+    assert "best so far: x_mm = -1.176, theta_deg = 24.545, phi_deg = 0.000" in out
+    assert "(grid index 1585; certified: success >= 99.0 % with 95.0 % confidence)" in out
     # the run it replaced, from before the stopping rule: the fixed budget of 3000
     assert main(["status", str(ROOT / "tests" / "data" / "old_paper_run")]) == 0
     out = capsys.readouterr().out
