@@ -311,3 +311,10 @@ def test_an_archived_log_is_read_compressed_and_its_arms_matched_by_prefix(tmp_p
     assert matched[("paper", "150N", "m0_1ms_res05")] == "paper-150N-m0_1ms_res05-ffffffffffff"
     # an arm the archive lacks keeps today's name (its points are then simply not logged)
     assert matched[("paper", "none", "m0_1ms")] == "paper-none-m0_1ms-ffffffffffff"
+
+
+def test_contacts_option_runs_only_those_arms(capsys):
+    assert ba.main(["--every", "4", "--reps", "2", "--estimate", "--contacts", "m0_1ms_res05"]) == 0
+    assert "x 2 repetitions x 4 arms" in capsys.readouterr().out
+    assert ba.main(["--every", "4", "--reps", "2", "--estimate"]) == 0
+    assert "x 2 repetitions x 12 arms" in capsys.readouterr().out
