@@ -1,10 +1,11 @@
-"""Which choice makes the success region narrow: the 2 x 2 x 2 table of issue 23, item 3.
+"""Which choice makes the success region narrow: the 2 x 2 x 3 table of issue 23, item 3.
 
-Three choices, two arms each, on a fixed sub-grid around the band of the paper map (phi = 0,
+Three choices (two perturbations, two force stops, three contacts) on a fixed sub-grid around the band of the paper map (phi = 0,
 x in [-3, 1] mm, theta in [10, 30] deg, the paper grid's points there), with the committed
 map's seeds (docs/runs/paper-map: study seed 0, stage ``naive``, ``episode_seed(0, "naive",
 index, rep)``), the same in every arm. Every arm names all its settings (step, both contact
-margins, force limit, perturbation bound), so its outcomes do not move with the defaults:
+margins, the pipe's resolution hint, force limit, perturbation bound), so its outcomes do not
+move with the defaults:
 
 - perturbation: ``paper`` (each axis truncated at one sigma: 0.35 mm, the rule
   ``per_axis_sigma``) or ``wide`` (each axis truncated at 0.49 mm: ``per_axis_mm``, the first

@@ -472,8 +472,9 @@ MARGIN_01_2MS = {
 #: The paper's perturbation (each axis truncated at one sigma): the bound every convergence
 #: config names, so that the rows do not move when the default perturbation does.
 PAPER_BOUND_MM = 0.35
-#: The convergence configurations, each naming its step, margins and perturbation (the speed
-#: rules of the sim settings kept: the start clearance, 0.5 mm, stays >= every margin here).
+#: The convergence configurations, each naming its step, margins, the pipe's resolution hint
+#: and radius compensation, and the perturbation (the speed rules of the sim settings kept:
+#: the start clearance, 0.5 mm, stays >= every margin here).
 CONVERGENCE = {
     # the reference and the default: margin 0, 1 ms, the 0.5 mm hint
     "m0_1ms_res05": {
@@ -518,13 +519,19 @@ CONVERGENCE = {
     # the contact of the first releases (0.1 mm margins, 2 ms, the 1 mm hint)
     "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
     # why the step is 1 ms at margin 0: the same at 2 ms
-    "m0_2ms": {
+    "m0_2ms_res05": {
         "sim": {"time_step_s": 0.002},
         "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
         "perturbation_max_mm": PAPER_BOUND_MM,
     },
+    # the same at the 1 mm hint (the row measured when it was the default)
+    "m0_2ms": {
+        "sim": {"time_step_s": 0.002},
+        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    },
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
-    "m002_2ms": {
+    "m002_2ms_res05": {
         "sim": {"time_step_s": 0.002},
         "scenario": {
             "contact.pipe.margin_m": 2e-5,
@@ -561,8 +568,13 @@ CONVERGENCE_ROWS = (
         CONVERGED_REFERENCE,
         "m01_2ms",
     ),
-    ("step: 2 ms vs 1 ms, margin 0, 0.5 mm hint", CONVERGED_REFERENCE, "m0_2ms"),
-    ("candidate: 0.02 mm margins at 2 ms vs the reference", CONVERGED_REFERENCE, "m002_2ms"),
+    ("step: 2 ms vs 1 ms, margin 0, 0.5 mm hint", CONVERGED_REFERENCE, "m0_2ms_res05"),
+    ("step: 2 ms vs 1 ms, margin 0, 1 mm hint", "m0_1ms", "m0_2ms"),
+    (
+        "candidate: 0.02 mm margins at 2 ms vs the reference",
+        CONVERGED_REFERENCE,
+        "m002_2ms_res05",
+    ),
 )
 #: The reference of ``reference`` and ``compare``: the converged configuration (margin 0 at
 #: 1 ms, the 0.5 mm resolution hint, the paper's perturbation), which is also the default.
@@ -735,6 +747,11 @@ def convergence(
                 got = [by_name.get(n, {}).get(key(p)) for p in pairs]
                 results[n] = [g[1] for g in got if g]
                 used[n] = sorted({g[0] for g in got if g})
+                if len(used[n]) > 1:  # one config's episodes from two codes: not one row
+                    raise SystemExit(
+                        f"bench_fidelity: --any-code: the log holds {n} under "
+                        f"{len(used[n])} hashes ({', '.join(used[n])}); keep one"
+                    )
             print("read whatever the code (--any-code):", used)
         else:
             results = {
@@ -749,6 +766,7 @@ def convergence(
             "m0_1ms_res025",
             "m0_1ms",
             "m0_05ms",
+            "m0_1ms_mw",
             "m01_2ms",
         )
         first = [n for n in names if n in pairwise]

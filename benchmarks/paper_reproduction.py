@@ -68,6 +68,38 @@ def read_log(run: Path, stage: str) -> list[dict]:
     return SampleLog(run / f"{stage}.jsonl").read()
 
 
+def physics_of(run: Path) -> tuple[str, str] | None:
+    """(scenario sha256, simulator settings sha256) a run recorded, None if it has none."""
+    try:
+        prov = json.loads((run / "run.json").read_text(encoding="utf-8")).get("provenance", {})
+    except (OSError, json.JSONDecodeError):
+        return None
+    sc, st = prov.get("scenario_sha256"), prov.get("sim_settings_sha256")
+    return (sc, st) if sc and st else None
+
+
+def physics_notes(runs: dict[str, Path]) -> list[str]:
+    """One line per run whose recorded physics (scenario and simulator settings digests)
+    differ from the first run's (the map's): figures that compare them say so."""
+    base_name, base = next(iter(runs.items()))
+    ref = physics_of(base)
+    out = []
+    for name, run in runs.items():
+        if name == base_name or not run.is_dir():
+            continue
+        got = physics_of(run)
+        if got != ref:
+            out.append(
+                f"- note: {run.name} was made with other physics than {base.name} (scenario / "
+                f"settings sha256 {_digests(got)} against {_digests(ref)}; run.json provenance)"
+            )
+    return out
+
+
+def _digests(p: tuple[str, str] | None) -> str:
+    return "not recorded" if p is None else f"{p[0][:12]} / {p[1][:12]}"
+
+
 def read_grid(run: Path) -> ParameterGrid:
     """The run's grid, from its config as the study layer opens it (safe, type-checked)."""
     return RunDir.open(run)[1].grid.build()
@@ -282,6 +314,10 @@ def main(argv: list[str] | None = None) -> int:
             else ""
         )
     )
+    runs = {"map": args.map, "default": args.default, "paper-method": args.paper_method}
+    runs |= {"wilson": args.wilson} | {f"extra {r.name}": r for r in args.extra}
+    for line in physics_notes(runs):
+        print(line)
     mean = np.where(n > 0, k / np.maximum(n, 1), np.nan)
     in95, in99 = membership(k, n, planned, 0.95), membership(k, n, planned, 0.99)
     summary: dict = {"map": {"episodes": int(n.sum()), "points": int(len(mapped))}}

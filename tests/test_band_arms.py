@@ -239,7 +239,7 @@ def test_the_maps_cost_on_the_sub_grid():
 
 
 def test_the_committed_map_agrees_with_its_arm_of_the_committed_table():
-    """docs/runs/paper-map (today's defaults) and the arm paper/150N/m0_1ms of
+    """docs/runs/paper-map (today's defaults) and the arm paper/150N/m0_1ms_res05 of
     docs/runs/band-arms ran the same episodes (the map's seeds), so the same points are at
     20 of 20 on the thinned sub-grid."""
     table = json.loads((ROOT / "docs" / "runs" / "band-arms" / "table.json").read_text())

@@ -281,7 +281,8 @@ def test_pipe_mesh_is_drakes_76_gon_with_its_vertices_on_the_pipe_radius(cell):
 
 
 @pytest.mark.parametrize(
-    "radius_m,hint_m", [(0.006, 0.001), (0.006, 0.0005), (0.006, 0.00025), (0.004, 0.0013)]
+    "radius_m,hint_m",
+    [(0.006, 0.001), (0.006, 0.0005), (0.006, 0.00025), (0.004, 0.0013), (0.006, 0.0009924)],
 )
 def test_mean_width_radius_gives_drakes_polygon_the_pipes_mean_width(radius_m, hint_m):
     from pydrake.geometry import AddCompliantHydroelasticProperties, ProximityProperties
@@ -302,8 +303,12 @@ def test_mean_width_radius_gives_drakes_polygon_the_pipes_mean_width(radius_m, h
     v = np.array([mesh.vertex(i) for i in range(mesh.num_vertices())])
     rim = v[np.hypot(v[:, 0], v[:, 1]) > 0.5 * R]
     n = len(np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 9)))
-    assert n == cylinder_sides(R, hint_m)
-    assert 2 * R * (n / np.pi) * np.sin(np.pi / n) == pytest.approx(2 * radius_m, abs=1e-12)
+    assert n == cylinder_sides(R, hint_m) == cylinder_sides(radius_m, hint_m)
+    # exact, or (R held below one more side: 2 pi r / hint = 37.99 for the last case) within
+    # (pi / n)^2 / 6 of the diameter
+    width = 2 * R * (n / np.pi) * np.sin(np.pi / n)
+    assert width <= 2 * radius_m + 1e-12
+    assert width == pytest.approx(2 * radius_m, rel=(np.pi / n) ** 2 / 6)
 
 
 def test_nominal_configuration_puts_pipe_end_face_coaxial_at_the_bore_entry(cell, ctx):
@@ -482,6 +487,14 @@ def test_bad_feeder_and_contact_values_name_the_field(tmp_path):
         load_scenario(_write(tmp_path, "contact: {fitting: {mu_static: 0.2, mu_dynamic: 0.4}}\n"))
     with pytest.raises(ConfigError, match=r"contact\.fitting: radius_compensation must be 'none'"):
         load_scenario(_write(tmp_path, "contact: {fitting: {radius_compensation: mean_width}}\n"))
+    with pytest.raises(
+        ConfigError, match=r"contact\.pipe: radius_compensation must be 'none' unless"
+    ):
+        load_scenario(
+            _write(
+                tmp_path, "contact: {pipe: {radius_compensation: mean_width, margin_m: 0.0001}}\n"
+            )
+        )
     with pytest.raises(ConfigError, match=r"contact\.pipe\.radius_compensation must be one of"):
         load_scenario(_write(tmp_path, "contact: {pipe: {radius_compensation: mean}}\n"))
     with pytest.raises(ConfigError, match=r"contact\.discrete_approximation must be one of"):

@@ -101,3 +101,22 @@ def test_a_map_closing_points_at_their_2nd_failure_gives_the_full_maps_contours(
     table = "default study (online CV)"
     for key in ("in95", "in99", "in99_on_map", "with_reference"):
         assert seq[table][key] == full[table][key], key
+
+
+def test_runs_made_with_other_physics_than_the_map_are_named(tmp_path):
+    def run(name: str, scenario: str):
+        d = tmp_path / name
+        d.mkdir()
+        prov = {"scenario_sha256": scenario, "sim_settings_sha256": "s" * 64}
+        (d / "run.json").write_text(json.dumps({"provenance": prov}))
+        return d
+
+    runs = {
+        "map": run("map", "a" * 64),
+        "same": run("same", "a" * 64),
+        "other": run("other", "b" * 64),
+    }
+    runs["none"] = tmp_path / "absent"  # a run not made: no note
+    (notes,) = PR.physics_notes(runs)
+    assert notes.startswith("- note: other was made with other physics than map")
+    assert "bbbbbbbbbbbb / ssssssssssss against aaaaaaaaaaaa / ssssssssssss" in notes

@@ -84,9 +84,9 @@ def _inertial(m: float, pose: str, i: tuple[float, float, float]) -> str:
 def cylinder_sides(radius_m: float, resolution_hint_m: float) -> int:
     """Vertices on each circle of Drake's compliant cylinder mesh: ceil(2 pi r / hint), >= 3.
 
-    Checked against the mesh Drake builds (tests/test_cell_models.py).
+    Checked against the mesh Drake builds (tests/test_cell.py).
     """
-    return max(3, int(np.ceil(2.0 * np.pi * radius_m / resolution_hint_m - 1e-9)))
+    return max(3, int(np.ceil(2.0 * np.pi * radius_m / resolution_hint_m)))
 
 
 def compensated_radius(radius_m: float, resolution_hint_m: float) -> float:
@@ -96,18 +96,16 @@ def compensated_radius(radius_m: float, resolution_hint_m: float) -> float:
     regular n-gon whose flats lie at R cos(pi / n): the pipe is thinner than R in every
     direction but the n vertex ones. Its mean width (perimeter / pi, the mean over directions
     of the extent that meets the bore wall) is 2 R (n / pi) sin(pi / n). This returns R such
-    that it equals the diameter, with n the side count at R itself.
+    that it equals the diameter, with n the side count at R itself. Where the enlarged radius
+    would need one side more (R crosses a multiple of hint / (2 pi)), R is held just below
+    that multiple: the n-gon's mean width is then short of the diameter by less than
+    (pi / n)^2 / 6 of it.
     """
     n = cylinder_sides(radius_m, resolution_hint_m)
-    for _ in range(4):  # the enlarged radius may need one more side; settles at once
-        R = radius_m * (np.pi / n) / np.sin(np.pi / n)
-        n_R = cylinder_sides(R, resolution_hint_m)
-        if n_R == n:
-            return float(R)
-        n = n_R
-    raise ValueError(
-        f"no consistent side count for radius {radius_m} m, hint {resolution_hint_m} m"
-    )
+    R = radius_m * (np.pi / n) / np.sin(np.pi / n)
+    if cylinder_sides(R, resolution_hint_m) != n:
+        R = n * resolution_hint_m / (2.0 * np.pi) * (1.0 - 1e-12)
+    return float(R)
 
 
 def pipe_collision_radius(s: Scenario) -> float:

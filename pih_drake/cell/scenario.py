@@ -164,8 +164,9 @@ class PartContact:
             tessellates it with ``ceil(2 pi r / resolution_hint_m)`` vertices on the radius
             (so its flats lie inside it): ``none`` hands the radius as it is; ``mean_width``
             enlarges it so that the polygon's mean width (perimeter / pi) is the cylinder's
-            diameter, which removes the tessellation's bias on the clearance
-            (:func:`pih_drake.cell.models.compensated_radius`, docs/simulation.md).
+            diameter (:func:`pih_drake.cell.models.compensated_radius`). A geometric
+            correction only: at the 1 mm hint it moves the outcomes further from the
+            converged mesh's (docs/simulation.md, "At margin 0"). The pipe only.
     """
 
     hydroelastic_modulus_Pa: Annotated[float | None, between(0, 1e13, lo_open=True, null=True)]
@@ -177,12 +178,20 @@ class PartContact:
     radius_compensation: Literal["none", "mean_width"]
 
     def __post_init__(self) -> None:
+        if self.radius_compensation not in ("none", "mean_width"):
+            raise ValueError(
+                "radius_compensation must be one of 'none', 'mean_width', got "
+                f"{self.radius_compensation!r}"
+            )
         if self.radius_compensation != "none" and (
-            self.hydroelastic_modulus_Pa is None or self.resolution_hint_m is None
+            self.hydroelastic_modulus_Pa is None
+            or self.resolution_hint_m is None
+            or self.margin_m > 0
         ):
+            # Drake meshes a margin's inflated cylinder: its side count would not be ours
             raise ValueError(
                 "radius_compensation must be 'none' unless the part is compliant with a "
-                f"resolution_hint_m, got {self.radius_compensation!r}"
+                f"resolution_hint_m and margin_m 0, got {self.radius_compensation!r}"
             )
         if self.mu_dynamic > self.mu_static:
             # Plain ValueError: the loader prefixes the dotted path of the enclosing section.
@@ -201,6 +210,13 @@ class ContactConfig:
     pipe: PartContact
     fitting: PartContact
     point_stiffness_N_m: _size(1e9)
+
+    def __post_init__(self) -> None:
+        if self.fitting.radius_compensation != "none":  # the bore is a mesh of its own
+            raise ValueError(
+                "fitting.radius_compensation must be 'none' (the bore mesh sets its own "
+                f"polygon: fitting.bore_sides), got {self.fitting.radius_compensation!r}"
+            )
 
 
 @dataclass(frozen=True)
