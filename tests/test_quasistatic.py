@@ -171,7 +171,9 @@ def test_rig_cache_tag_follows_the_settings_not_the_variant_name():
     from pih_drake.cell.scenario import load_scenario
 
     cell = load_scenario()
-    spelled_out = rig_bench.Variant(cell.contact.pipe.margin_m, cell.sim.time_step_s)
+    spelled_out = rig_bench.Variant(
+        cell.contact.pipe.margin_m, cell.sim.time_step_s, cell.contact.pipe.resolution_hint_m
+    )
     assert rig_bench.settings_tag(rig_bench.Variant(), 0.3) == rig_bench.settings_tag(
         spelled_out, 0.3
     )
@@ -182,9 +184,10 @@ def test_rig_cache_tag_follows_the_settings_not_the_variant_name():
             rig_bench.Variant(margin_m=1e-4, time_step_s=0.002),
             rig_bench.Variant(margin_m=1e-4),
             rig_bench.Variant(time_step_s=0.0005),
+            rig_bench.Variant(resolution_hint_m=1e-3),
         ]
     }
-    assert len(tags) == 4
+    assert len(tags) == 5
     assert rig_bench.settings_tag(rig_bench.Variant(), 0.3) != rig_bench.settings_tag(
         rig_bench.Variant(), 0.5
     )
