@@ -344,7 +344,10 @@ def main(argv: list[str] | None = None) -> int:
     for run in args.extra:
         ke, ne = map_counts(run, grid)
         kt, nt, pt = kt + ke, nt + ne, pt + map_plan(run, grid)[0]
-        print(f"- {run.name}: {int(ne.sum())} naive episodes at {int(np.sum(ne > 0))} more points")
+        m = int(np.sum(ne > 0))
+        print(
+            f"- {run.name}: {int(ne.sum())} naive episodes at {m} more point{'s' if m != 1 else ''}"
+        )
     studies = {
         "default study (online CV)": args.default,
         "paper's method (fixed bandwidth)": args.paper_method,

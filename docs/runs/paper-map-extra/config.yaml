@@ -67,8 +67,7 @@ execution:
 naive:
   repeats: 20
   points:
-  - 1259
-  - 1642
+  - 1537
   slices: null
   batch_size: 64
   stop_after_failures: null
