@@ -1,4 +1,4 @@
-# A first-contact study that ends with a certified parameter set: 1.5 min (92 s, 378
+# A first-contact study that ends with a certified parameter set: 2 min (117 s, 326
 # simulations) on the idle 2-core machine with today's defaults and the stopping rule
 # (BENCHMARKS.md, "Studies" and "The learning stopping rule"; a loaded machine doubles it or more).
 #   python -m pih_drake.study learn --config quick        (or --config studies/quick.yaml)
