@@ -91,9 +91,8 @@ STOP_N = {"150N": 150.0, "none": 300.0}
 #: The arm whose episodes the no-stop arm reuses (the stop it is compared with).
 WITH_STOP = "150N"
 CONTACT = {
-    "m01_2ms": {k: bf.MARGIN_01_2MS[k] for k in ("sim", "scenario")},
-    "m0_1ms": {k: bf.CONVERGENCE["m0_1ms"][k] for k in ("sim", "scenario")},
-    "m0_1ms_res05": {k: bf.CONVERGENCE["m0_1ms_res05"][k] for k in ("sim", "scenario")},
+    name: {k: bf.CONVERGENCE[name][k] for k in ("sim", "scenario")}
+    for name in ("m01_2ms", "m0_1ms", "m0_1ms_res05")
 }
 ARMS = tuple(itertools.product(PERTURBATION_MM, STOP_N, CONTACT))
 

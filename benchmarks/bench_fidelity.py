@@ -453,94 +453,51 @@ def timing_sample(pairs: list[dict], n: int) -> list[dict]:
 
 
 # -- convergence ---------------------------------------------------------------------------
-#: Margin 0 on both contact geometries (scenario overrides).
-MARGIN_0 = {
-    "contact.pipe.margin_m": 0.0,
-    "contact.fitting.margin_m": 0.0,
-    "contact.pipe.radius_compensation": "none",
-}
-#: The contact of the first pih_drake releases: 0.1 mm margins at the 2 ms step, 1 mm hint.
-MARGIN_01_2MS = {
-    "sim": {"time_step_s": 0.002},
-    "scenario": {
-        "contact.pipe.margin_m": 1e-4,
-        "contact.fitting.margin_m": 1e-4,
-        "contact.pipe.radius_compensation": "none",
-        "contact.pipe.resolution_hint_m": 0.001,
-    },
-}
 #: The paper's perturbation (each axis truncated at one sigma): the bound every convergence
 #: config names, so that the rows do not move when the default perturbation does.
 PAPER_BOUND_MM = 0.35
-#: The convergence configurations, each naming its step, margins, the pipe's resolution hint
-#: and radius compensation, and the perturbation (the speed rules of the sim settings kept:
-#: the start clearance, 0.5 mm, stays >= every margin here).
+
+
+def contact_config(
+    step_s: float, hint_m: float, margin_m: float = 0.0, compensation: str = "none"
+) -> dict:
+    """A configuration naming its step, both margins, the pipe's resolution hint and radius
+    compensation, and the paper's perturbation bound: its outcomes do not move with the
+    defaults."""
+    return {
+        "sim": {"time_step_s": step_s},
+        "scenario": {
+            "contact.pipe.margin_m": margin_m,
+            "contact.fitting.margin_m": margin_m,
+            "contact.pipe.radius_compensation": compensation,
+            "contact.pipe.resolution_hint_m": hint_m,
+        },
+        "perturbation_max_mm": PAPER_BOUND_MM,
+    }
+
+
+#: The convergence configurations (the speed rules of the sim settings kept: the start
+#: clearance, 0.5 mm, stays >= every margin here).
 CONVERGENCE = {
     # the reference and the default: margin 0, 1 ms, the 0.5 mm hint
-    "m0_1ms_res05": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m0_1ms_res05": contact_config(0.001, 0.0005),
     # is the 0.5 mm mesh converged? the same at half its hint
-    "m0_1ms_res025": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.00025},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m0_1ms_res025": contact_config(0.001, 0.00025),
     # is the 1 ms step converged? the reference at half its step
-    "m0_05ms_res05": {
-        "sim": {"time_step_s": 0.0005},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m0_05ms_res05": contact_config(0.0005, 0.0005),
     # the 1 mm hint (the default before the 0.5 mm one), and its step row
-    "m0_1ms": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
-    "m0_05ms": {
-        "sim": {"time_step_s": 0.0005},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m0_1ms": contact_config(0.001, 0.001),
+    "m0_05ms": contact_config(0.0005, 0.001),
     # a cheaper candidate: the 1 mm hint with the cylinder's radius compensated for its
     # tessellation (the 38-gon's mean width made the pipe's diameter)
-    "m0_1ms_mw": {
-        "sim": {"time_step_s": 0.001},
-        "scenario": {
-            **MARGIN_0,
-            "contact.pipe.resolution_hint_m": 0.001,
-            "contact.pipe.radius_compensation": "mean_width",
-        },
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m0_1ms_mw": contact_config(0.001, 0.001, compensation="mean_width"),
     # the contact of the first releases (0.1 mm margins, 2 ms, the 1 mm hint)
-    "m01_2ms": {**MARGIN_01_2MS, "perturbation_max_mm": PAPER_BOUND_MM},
-    # why the step is 1 ms at margin 0: the same at 2 ms
-    "m0_2ms_res05": {
-        "sim": {"time_step_s": 0.002},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.0005},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
-    # the same at the 1 mm hint (the row measured when it was the default)
-    "m0_2ms": {
-        "sim": {"time_step_s": 0.002},
-        "scenario": {**MARGIN_0, "contact.pipe.resolution_hint_m": 0.001},
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m01_2ms": contact_config(0.002, 0.001, margin_m=1e-4),
+    # why the step is 1 ms at margin 0: the same at 2 ms, at both hints
+    "m0_2ms_res05": contact_config(0.002, 0.0005),
+    "m0_2ms": contact_config(0.002, 0.001),
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
-    "m002_2ms_res05": {
-        "sim": {"time_step_s": 0.002},
-        "scenario": {
-            "contact.pipe.margin_m": 2e-5,
-            "contact.fitting.margin_m": 2e-5,
-            "contact.pipe.radius_compensation": "none",
-            "contact.pipe.resolution_hint_m": 0.0005,
-        },
-        "perturbation_max_mm": PAPER_BOUND_MM,
-    },
+    "m002_2ms_res05": contact_config(0.002, 0.0005, margin_m=2e-5),
 }
 #: The chosen reference: margin 0 at 1 ms with the 0.5 mm resolution hint, the coarse end of
 #: both convergence rows (it is the reference only while both rows show it converged). It is

@@ -70,10 +70,7 @@ def read_log(run: Path, stage: str) -> list[dict]:
 
 def physics_of(run: Path) -> tuple[str, str] | None:
     """(scenario sha256, simulator settings sha256) a run recorded, None if it has none."""
-    try:
-        prov = json.loads((run / "run.json").read_text(encoding="utf-8")).get("provenance", {})
-    except (OSError, json.JSONDecodeError):
-        return None
+    prov = RunDir(run).read_meta().get("provenance") or {}
     sc, st = prov.get("scenario_sha256"), prov.get("sim_settings_sha256")
     return (sc, st) if sc and st else None
 

@@ -23,11 +23,7 @@ from pathlib import Path
 
 from benchmarks import bench_fidelity as bf
 
-FINE = {
-    "sim": {"time_step_s": 0.001},
-    "scenario": {**bf.MARGIN_0, "contact.pipe.resolution_hint_m": 0.00025},
-    "perturbation_max_mm": bf.PAPER_BOUND_MM,
-}
+FINE = bf.CONVERGENCE["m0_1ms_res025"]
 
 
 def flips(log: Path) -> list[tuple[dict, dict]]:

@@ -1,6 +1,7 @@
 """benchmarks/paper_reproduction.py on small surrogate runs: the tables it prints are the runs'."""
 
 import json
+from pathlib import Path
 
 import yaml
 
@@ -10,6 +11,8 @@ from pih_drake.study.config import load_study
 from pih_drake.study.rundir import RunDir
 
 FAST = ["--executor", "inline", "--no-progress", "--simulator", "surrogate"]
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _study(tmp_path, repeats: int):
@@ -104,11 +107,14 @@ def test_a_map_closing_points_at_their_2nd_failure_gives_the_full_maps_contours(
 
 
 def test_runs_made_with_other_physics_than_the_map_are_named(tmp_path):
-    def run(name: str, scenario: str):
+    committed = json.loads((ROOT / "docs" / "runs" / "paper-map-extra" / "run.json").read_text())
+
+    def run(name: str, scenario: str):  # a committed run's run.json with other digests
         d = tmp_path / name
         d.mkdir()
-        prov = {"scenario_sha256": scenario, "sim_settings_sha256": "s" * 64}
-        (d / "run.json").write_text(json.dumps({"provenance": prov}))
+        prov = {**committed["provenance"], "scenario_sha256": scenario}
+        prov["sim_settings_sha256"] = "s" * 64
+        (d / "run.json").write_text(json.dumps({**committed, "provenance": prov}))
         return d
 
     runs = {
