@@ -673,6 +673,14 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
                 f"{cpu['a_mean']:.2f} s vs {cpu['b_mean']:.2f} s per episode = {cpu['ratio']:.2f}x; "
                 f"wall {wall['a_mean']:.2f} s vs {wall['b_mean']:.2f} s = {wall['ratio']:.2f}x"
             )
+    # each config's own mean, also when its episodes and the base's ran in different runs
+    out["cpu_per_episode_s"] = {
+        n: float(np.mean([r["cpu_s"] for r in rows])) for n, rows in results.items() if rows
+    }
+    print(
+        "CPU per episode (mean over its logged pairs): "
+        + ", ".join(f"{n} {v:.2f} s" for n, v in out["cpu_per_episode_s"].items())
+    )
     return out
 
 

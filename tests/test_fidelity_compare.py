@@ -99,3 +99,11 @@ def test_report_only_with_any_code_reads_episodes_logged_by_other_code(
     loose = bf.convergence(pairs, 1, names, report_only=True, any_code=True)
     assert loose["rows"][bf.CONVERGENCE_ROWS[0][0]]["agree"] == 3
     assert "m0_05ms_res05-aaaaaaaaaaaa" in capsys.readouterr().out
+
+
+def test_convergence_prints_each_configs_own_cpu_per_episode(capsys):
+    rows = _tiny()
+    out = bf.print_convergence({"m0_1ms_res05": rows["ref"], "m0_1ms_mw": rows["cand"]})
+    mean = sum(r["cpu_s"] for r in rows["cand"]) / len(rows["cand"])
+    assert out["cpu_per_episode_s"]["m0_1ms_mw"] == pytest.approx(mean)
+    assert f"m0_1ms_mw {mean:.2f} s" in capsys.readouterr().out
