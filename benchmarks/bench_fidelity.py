@@ -29,14 +29,16 @@ by other code too, printing the hashes read. ``reference`` writes the reference'
 (the same episodes as converge's ``m0_1ms_res05``, read from its log when it ran) to
 reference.csv.
 
-The set (``make-set``, deterministic): the chosen set of the first releases' paper study
-(x = -0.59 mm, theta = 28.6 deg, phi = 0) and its eight grid neighbours at phi = 0, 40 seeds
-each; 300 pairs from the success region and 200 from its border at phi = 0 and 11.25 deg
-(grid points whose interpolated success in docs/scan.csv, the first releases' scan, is >= 0.5,
+The set (``make-set``, deterministic): the certified set of the paper study at the defaults
+(docs/runs/paper: x = -1.18 mm, theta = 24.5 deg, phi = 0) and its eight grid neighbours at
+phi = 0, 40 seeds each; 300 pairs from the success region and 200 from its border at phi = 0
+and 11.25 deg (grid points whose success in the reference map, docs/runs/paper-map, is >= 0.5,
 resp. in [0.05, 0.5)); 400 pairs uniform over the paper grid. Seeds start at 900 000 000, far
 from every seed the tests and the documented scans use. The strata are a sampling design (where
-the pairs are dense); the agreement is measured pair by pair, so a stratum drawn from the old
-map still weighs the outcomes where the tilted insertions are.
+the pairs are dense); the agreement is measured pair by pair. ``--set FILE`` runs any command on
+another set: benchmarks/fidelity/set_first_releases.csv is the first set, whose strata came
+from the first releases' scan (docs/scan.csv) and chosen set (x = -0.59 mm, theta = 28.6 deg),
+the set of the figures measured before the map was re-derived.
 
 ``reference`` and ``compare`` are resumable: finished episodes are appended to a JSONL file
 under benchmarks/results/ and skipped when the command is run again with the same
@@ -68,9 +70,12 @@ HERE = Path(__file__).resolve().parent
 SET_CSV = HERE / "fidelity" / "set.csv"
 REF_CSV = HERE / "fidelity" / "reference.csv"
 RESULTS = HERE / "results"
-SCAN_CSV = HERE.parent / "docs" / "scan.csv"
+MAP_CSV = HERE.parent / "docs" / "runs" / "paper-map" / "naive.csv"
 SEED0 = 900_000_000
-CHOSEN = (-0.5882352941176472, 28.636363636363637, 0.0)
+#: The certified set of the paper study at the defaults (docs/runs/paper, grid point 1585).
+CHOSEN = (-1.1764705882352944, 24.545454545454547, 0.0)
+#: The first set's chosen set: the first releases' paper study (x = -0.59 mm, theta = 28.6 deg).
+FIRST_CHOSEN = (-0.5882352941176472, 28.636363636363637, 0.0)
 FIELDS = (
     "stratum",
     "x_mm",
@@ -88,20 +93,29 @@ FIELDS = (
 
 
 # -- the set -----------------------------------------------------------------------------
-def _scan_success(x: np.ndarray, theta: np.ndarray, phi: float) -> np.ndarray:
-    """Success rate of docs/scan.csv at phi, bilinearly interpolated at (x, theta)."""
-    from scipy.interpolate import RegularGridInterpolator
+def map_success(phi: float, path: Path = MAP_CSV) -> dict[tuple[float, float], float]:
+    """Success rate (successes / episodes) of each (x_mm, theta_deg) point of the map at phi."""
+    out = {}
+    for r in csv.DictReader(path.open()):
+        if abs(float(r["phi_deg"]) - phi) < 1e-6 and int(r["n"]) > 0:
+            out[(float(r["x_mm"]), float(r["theta_deg"]))] = int(r["successes"]) / int(r["n"])
+    return out
 
-    rows = [r for r in csv.DictReader(SCAN_CSV.open()) if abs(float(r["phi_deg"]) - phi) < 1e-6]
-    xs = np.unique([float(r["x_mm"]) for r in rows])
-    ts = np.unique([float(r["theta_deg"]) for r in rows])
-    z = np.full((len(xs), len(ts)), np.nan)
-    for r in rows:
-        i = np.searchsorted(xs, float(r["x_mm"]))
-        j = np.searchsorted(ts, float(r["theta_deg"]))
-        z[i, j] = float(r["success_rate"])
-    f = RegularGridInterpolator((xs, ts), z, bounds_error=False, fill_value=None)
-    return f(np.c_[x, theta])
+
+def _grid_rates(pts: np.ndarray, sel: np.ndarray, phi: float) -> np.ndarray:
+    """The map's success at the grid points ``sel`` (the map rounds to 6 digits: 1e-4 matches)."""
+    rate = map_success(phi)
+    out = []
+    for k in sel:
+        near = [
+            v
+            for (x, t), v in rate.items()
+            if abs(x - pts[k, 0]) < 1e-4 and abs(t - pts[k, 1]) < 1e-4
+        ]
+        if len(near) != 1:
+            raise SystemExit(f"bench_fidelity: grid point {pts[k]} is not once in {MAP_CSV.name}")
+        out.append(near[0])
+    return np.array(out)
 
 
 def make_set() -> list[dict]:
@@ -143,7 +157,7 @@ def make_set() -> list[dict]:
     region, border = [], []
     for phi in (0.0, 11.25):
         sel = np.flatnonzero(abs(pts[:, 2] - phi) < 1e-6)
-        s = _scan_success(pts[sel, 0], pts[sel, 1], phi)
+        s = _grid_rates(pts, sel, phi)
         region += list(sel[s >= 0.5])
         border += list(sel[(s >= 0.05) & (s < 0.5)])
     for name, pool, n in (("region", region, 300), ("border", border, 200)):
@@ -154,9 +168,9 @@ def make_set() -> list[dict]:
     return rows
 
 
-def load_set() -> list[dict]:
+def load_set(path: Path = SET_CSV) -> list[dict]:
     out = []
-    for r in csv.DictReader(SET_CSV.open()):
+    for r in csv.DictReader(path.open()):
         out.append(
             dict(
                 stratum=r["stratum"],
@@ -760,6 +774,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--json", type=Path, help="write the summary here")
     ap.add_argument(
+        "--set",
+        type=Path,
+        default=SET_CSV,
+        help="converge: the pairs (default benchmarks/fidelity/set.csv; "
+        "set_first_releases.csv is the first set)",
+    )
+    ap.add_argument(
         "--subset", type=int, default=0, help="converge: a stratified subset of N pairs"
     )
     ap.add_argument(
@@ -790,7 +811,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{len(rows)} pairs -> {SET_CSV.relative_to(HERE.parent)}: {dict(Counter(r['stratum'] for r in rows))}"
         )
         return 0
-    pairs = load_set()
+    if a.set != SET_CSV and a.command != "converge":
+        # reference.csv holds the reference's outcomes on set.csv alone
+        ap.error(f"--set: only with converge (reference.csv is {SET_CSV.name}'s)")
+    if not a.set.is_file():
+        ap.error(f"--set: no such file {a.set}")
+    pairs = load_set(a.set)
     if a.limit:
         pairs = timing_sample(pairs, a.limit)
     if a.command == "converge":

@@ -107,3 +107,30 @@ def test_convergence_prints_each_configs_own_cpu_per_episode(capsys):
     mean = sum(r["cpu_s"] for r in rows["cand"]) / len(rows["cand"])
     assert out["cpu_per_episode_s"]["m0_1ms_mw"] == pytest.approx(mean)
     assert f"m0_1ms_mw {mean:.2f} s" in capsys.readouterr().out
+
+
+def test_the_fidelity_set_is_drawn_from_the_committed_map_around_the_paper_studys_set():
+    from pih_drake.study.rundir import RunDir
+    from pih_drake.study.summary import summarize
+
+    run, cfg = RunDir.open(bf.HERE.parent / "docs" / "runs" / "paper")
+    s = summarize(run, cfg)
+    assert tuple(s.grid.points[s.chosen["index"]]) == pytest.approx(bf.CHOSEN)
+    rows = bf.make_set()
+    assert [bf.key(r) for r in rows] == [bf.key(p) for p in bf.load_set()]  # set.csv is it
+    chosen = [r for r in rows if r["stratum"] == "chosen"]
+    assert len(chosen) == 40 and {bf.key(r)[:3] for r in chosen} == {
+        tuple(round(v, 9) for v in bf.CHOSEN)
+    }
+    rate = {phi: bf.map_success(phi) for phi in (0.0, 11.25)}
+
+    def success(r):  # the map's rate at the pair's grid point
+        (v,) = [
+            v
+            for (x, t), v in rate[r["phi_deg"]].items()
+            if abs(x - r["x_mm"]) < 1e-4 and abs(t - r["theta_deg"]) < 1e-4
+        ]
+        return v
+
+    assert all(success(r) >= 0.5 for r in rows if r["stratum"] == "region")
+    assert all(0.05 <= success(r) < 0.5 for r in rows if r["stratum"] == "border")
