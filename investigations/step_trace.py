@@ -21,7 +21,8 @@ import sys
 
 import numpy as np
 
-from benchmarks.bench_fidelity import FIRST_CHOSEN as CHOSEN, REFERENCE, build_runner
+from benchmarks.bench_fidelity import FIRST_CHOSEN as CHOSEN
+from benchmarks.bench_fidelity import REFERENCE, build_runner
 from pih_drake.params import ActionParams
 
 #: Times after the first contact to print, ms.
