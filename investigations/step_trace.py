@@ -1,13 +1,14 @@
 """Why the time step cannot grow: the first contact of one episode at several time steps.
 
-Runs one (parameters, seed) pair with the fidelity benchmark's reference settings (full
-approach, no early success) at each time step and prints the outcome, then the contact force
+Runs one (parameters, seed) pair with the simulator's defaults (today the fidelity
+benchmark's reference: margin 0, the 0.5 mm hint, the skipped approach and the early success)
+at each time step and prints the outcome, then the contact force
 on the pipe, the pipe end's depth and lateral offset in the bore, and the lift of the
 fitting on its slide, at fixed times after the first contact. Instrumentation only: the
 episode is the simulator's own (``EpisodeRunner.run``); the script reads the per-step
 monitor's state after each step.
 
-    python -m investigations.step_trace                      # the chosen set, a seed 4 ms loses
+    python -m investigations.step_trace      # the first releases' chosen set, a seed 4 ms lost
     python -m investigations.step_trace --params -0.882 27.27 0 --seed 900000014 \
         --steps 0.001,0.002,0.003,0.004
 
@@ -68,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     x, th, phi = args.params if args.params else CHOSEN
     print(f"x = {x:.3f} mm, theta = {th:.2f} deg, phi = {phi:.2f} deg, seed {args.seed}")
-    print("reference settings (full approach, no early success); force = contact force on the pipe")
+    print("the simulator's defaults at each step; force = contact force on the pipe")
     for dt in (float(s) for s in args.steps.split(",")):
         r, tr = trace(x, th, phi, args.seed, dt)
         print(
