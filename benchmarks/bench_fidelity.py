@@ -497,6 +497,8 @@ CONVERGENCE = {
     "m0_1ms_res05": contact_config(0.001, 0.0005),
     # is the 0.5 mm mesh converged? the same at half its hint
     "m0_1ms_res025": contact_config(0.001, 0.00025),
+    # and the 0.25 mm one? at half its hint again
+    "m0_1ms_res0125": contact_config(0.001, 0.000125),
     # is the 1 ms step converged? the reference at half its step
     "m0_05ms_res05": contact_config(0.0005, 0.0005),
     # the 1 mm hint (the default before the 0.5 mm one), and its step row
@@ -526,6 +528,11 @@ CONVERGENCE_ROWS = (
         "mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 1 ms",
         "m0_1ms_res025",
         CONVERGED_REFERENCE,
+    ),
+    (
+        "mesh: resolution hint 0.25 mm vs 0.125 mm, margin 0, 1 ms",
+        "m0_1ms_res0125",
+        "m0_1ms_res025",
     ),
     ("mesh: resolution hint 1 mm vs the reference (0.5 mm)", CONVERGED_REFERENCE, "m0_1ms"),
     (
@@ -743,6 +750,7 @@ def convergence(
             "m0_1ms_res05",
             "m0_05ms_res05",
             "m0_1ms_res025",
+            "m0_1ms_res0125",
             "m0_1ms",
             "m0_05ms",
             "m0_1ms_mw",
