@@ -134,3 +134,8 @@ def test_the_fidelity_set_is_drawn_from_the_committed_map_around_the_paper_study
 
     assert all(success(r) >= 0.5 for r in rows if r["stratum"] == "region")
     assert all(0.05 <= success(r) < 0.5 for r in rows if r["stratum"] == "border")
+
+
+def test_the_stored_reference_holds_an_outcome_for_every_pair_of_the_set():
+    ref = bf.load_reference()
+    assert sorted(ref) == sorted(bf.key(p) for p in bf.load_set())
