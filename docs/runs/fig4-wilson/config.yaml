@@ -31,7 +31,7 @@ learner:
   - 1.0
   selection: weighted
   z: 1.96
-  batch_size: 2
+  batch_size: 4
   lookahead: 1
   rolling_window: 150
   checkpoint_every: 10
