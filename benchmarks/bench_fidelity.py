@@ -1,4 +1,4 @@
-"""Fidelity of a simulator configuration against the converged reference (margin 0, 1 ms, 0.5 mm).
+"""Fidelity of a simulator configuration against the reference (margin 0, 1 ms, 0.5 mm: the default).
 
 A fixed, committed set of (parameters, seed) pairs, drawn the way a study draws them, is run
 with a candidate configuration and compared, pair by pair, with the stored outcomes of the
@@ -15,9 +15,9 @@ simulated with both configurations on the same worker, interleaved.
     python -m benchmarks.bench_fidelity make-set          # benchmarks/fidelity/set.csv
 
 ``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``, every config
-naming its step, margins, resolution hint and perturbation bound): the step row (1 ms against
-0.5 ms at the 0.5 mm hint), the mesh row (the pipe's resolution hint 0.5 mm against 0.25 mm,
-at 1 ms), the cheaper configurations tried against the reference (the 1 mm hint, with and
+naming its step, margins, resolution hint and perturbation bound): the step rows (1 ms against
+0.5 ms at the 0.5 mm and the 0.25 mm hint), the mesh rows (the pipe's resolution hint 0.5 mm
+against 0.25 mm and 0.25 mm against 0.125 mm, at 1 ms), the cheaper configurations tried against the reference (the 1 mm hint, with and
 without the mean-width radius; 2 ms; a 0.02 mm margin at 2 ms), the 1 mm hint's own step row
 and the first releases' contact (0.1 mm margins at 2 ms, 1 mm hint), each as
 agreement with its Wilson 95 % interval, successes lost and gained, per stratum and over the
@@ -35,8 +35,8 @@ phi = 0, 40 seeds each; 300 pairs from the success region and 200 from its borde
 and 11.25 deg (grid points whose success in the reference map, docs/runs/paper-map, is >= 0.5,
 resp. in [0.05, 0.5)); 400 pairs uniform over the paper grid. Seeds start at 900 000 000, far
 from every seed the tests and the documented scans use. The strata are a sampling design (where
-the pairs are dense); the agreement is measured pair by pair. ``--set FILE`` runs any command on
-another set: benchmarks/fidelity/set_first_releases.csv is the first set, whose strata came
+the pairs are dense); the agreement is measured pair by pair. ``--set FILE`` runs ``converge`` on
+another set (the summary names it): benchmarks/fidelity/set_first_releases.csv is the first set, whose strata came
 from the first releases' scan (docs/scan.csv) and chosen set (x = -0.59 mm, theta = 28.6 deg),
 the set of the figures measured before the map was re-derived.
 
@@ -517,9 +517,9 @@ CONVERGENCE = {
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
     "m002_2ms_res05": contact_config(0.002, 0.0005, margin_m=2e-5),
 }
-#: The chosen reference: margin 0 at 1 ms with the 0.5 mm resolution hint, the coarse end of
-#: both convergence rows (it is the reference only while both rows show it converged). It is
-#: also the simulator's default: no cheaper configuration tried agrees with it without bias.
+#: The reference: margin 0 at 1 ms with the 0.5 mm resolution hint, the simulator's default.
+#: Both its rows showed it converged on the first set; on today's set neither does to +-3 (the
+#: 0.25 mm mesh does): docs/simulation.md, "At margin 0: convergence in the step and the mesh".
 CONVERGED_REFERENCE = "m0_1ms_res05"
 #: The configuration the costs are measured against (the first releases' default).
 COST_BASE = "m01_2ms"
@@ -557,8 +557,8 @@ CONVERGENCE_ROWS = (
         "m002_2ms_res05",
     ),
 )
-#: The reference of ``reference`` and ``compare``: the converged configuration (margin 0 at
-#: 1 ms, the 0.5 mm resolution hint, the paper's perturbation), which is also the default.
+#: The reference of ``reference`` and ``compare``: margin 0 at 1 ms, the 0.5 mm resolution
+#: hint, the paper's perturbation: the default.
 REFERENCE = CONVERGENCE[CONVERGED_REFERENCE]
 #: The first releases' contact (0.1 mm margins, 2 ms) with the paper's perturbation:
 #: "baseline" in the timings of ``compare``.
@@ -811,6 +811,9 @@ def main(argv: list[str] | None = None) -> int:
         help="converge --report-only: read each config's episodes whatever code they ran with",
     )
     a = ap.parse_args(argv)
+    if a.set.resolve() != SET_CSV.resolve() and a.command != "converge":
+        # reference.csv holds the reference's outcomes on set.csv alone; make-set writes set.csv
+        ap.error(f"--set: only with converge (reference.csv is {SET_CSV.name}'s)")
 
     if a.command == "make-set":
         rows = make_set()
@@ -823,9 +826,6 @@ def main(argv: list[str] | None = None) -> int:
             f"{len(rows)} pairs -> {SET_CSV.relative_to(HERE.parent)}: {dict(Counter(r['stratum'] for r in rows))}"
         )
         return 0
-    if a.set != SET_CSV and a.command != "converge":
-        # reference.csv holds the reference's outcomes on set.csv alone
-        ap.error(f"--set: only with converge (reference.csv is {SET_CSV.name}'s)")
     if not a.set.is_file():
         ap.error(f"--set: no such file {a.set}")
     pairs = load_set(a.set)
@@ -834,7 +834,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "converge":
         if a.subset:
             pairs = stratified_subset(pairs, a.subset)
+        print(f"the set: {a.set.name} ({len(pairs)} pairs)")
         summary = convergence(pairs, a.workers, a.configs, a.report_only, a.any_code)
+        summary["set"] = a.set.name
         if a.json:
             a.json.write_text(json.dumps(summary, indent=1))
         return 0

@@ -2,8 +2,9 @@
 
 A mesh row of ``python -m benchmarks.bench_fidelity converge`` (margin 0, 1 ms; the pipe's
 resolution hint, e.g. 1 mm against 0.5 mm) flips a few of the 1260 fidelity pairs. This reads
-those flips from the converge log and simulates each once more at a finer hint (margin 0,
-1 ms), to tell which of the two meshes the finer one agrees with.
+those flips (of set.csv, or ``--set``) from the converge log and simulates each once more with
+the finer config at a finer hint (its step, margins and radius kept), to tell which of the
+two meshes the finer one agrees with.
 
     python -m benchmarks.bench_fidelity converge        # first: the log
     python -m investigations.mesh_flips [--log benchmarks/results/fidelity_converge.jsonl]
@@ -25,15 +26,26 @@ from pathlib import Path
 from benchmarks import bench_fidelity as bf
 
 
-def flips(log: Path, coarse: str = "m0_1ms", fine: str = "m0_1ms_res05") -> list[tuple[dict, dict]]:
-    """(coarse row, fine row) of every pair whose outcome differs between the two configs."""
+def flips(
+    log: Path, coarse: str = "m0_1ms", fine: str = "m0_1ms_res05", pairs: list[dict] | None = None
+) -> list[tuple[dict, dict]]:
+    """(coarse row, fine row) of every pair (of ``pairs``, default set.csv) whose outcome
+    differs between the two configs; a config logged under two hashes is refused."""
+    keys = {bf.key(p) for p in (pairs if pairs is not None else bf.load_set())}
     rows: dict = defaultdict(dict)
+    hashes: dict = defaultdict(set)
     for line in log.read_text().splitlines():
         try:
             d = json.loads(line)
         except json.JSONDecodeError:
             continue  # a line cut by a kill
-        rows[bf.key(d)][d["config"].rsplit("-", 1)[0]] = d
+        name = d["config"].rsplit("-", 1)[0]
+        if name in (coarse, fine) and bf.key(d) in keys:
+            rows[bf.key(d)][name] = d
+            hashes[name].add(d["config"])
+    for name, h in hashes.items():
+        if len(h) > 1:
+            raise SystemExit(f"mesh_flips: {log.name} holds {name} under {len(h)} hashes; keep one")
     both = [(v[coarse], v[fine]) for v in rows.values() if {coarse, fine} <= set(v)]
     print(f"{len(both)} pairs run with both meshes in {log.name}")
     return [(a, b) for a, b in both if a["success"] != b["success"]]
@@ -53,17 +65,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--hint-mm", type=float, default=0.25, help="the finer hint to re-run them at (mm)"
     )
+    ap.add_argument("--set", type=Path, default=bf.SET_CSV, help="the pairs (default set.csv)")
     a = ap.parse_args(argv)
-    if not 0.01 <= a.hint_mm <= 1.0:
-        ap.error(f"--hint-mm: must be in [0.01, 1], got {a.hint_mm}")
+    c_name, f_name = a.meshes
+    fine_conf = bf.CONVERGENCE[f_name]
+    fine_hint_mm = fine_conf["scenario"]["contact.pipe.resolution_hint_m"] * 1e3
+    if not 0.01 <= a.hint_mm < fine_hint_mm:
+        ap.error(
+            f"--hint-mm: must be in [0.01, {fine_hint_mm:g}) (finer than {f_name}), got {a.hint_mm}"
+        )
+    if not a.set.is_file():
+        ap.error(f"--set: no such file {a.set}")
     if not a.log.is_file():
         print(
             f"error: --log: {a.log} not found (run bench_fidelity converge first)", file=sys.stderr
         )
         return 2
-    c_name, f_name = a.meshes
-    pairs = flips(a.log, c_name, f_name)
-    bf._init({"finer": bf.contact_config(0.001, a.hint_mm * 1e-3)})
+    pairs = flips(a.log, c_name, f_name, bf.load_set(a.set))
+    # the fine config with only its hint made finer (its step, margins and radius kept)
+    scen = dict(fine_conf["scenario"], **{"contact.pipe.resolution_hint_m": a.hint_mm * 1e-3})
+    bf._init({"finer": dict(fine_conf, scenario=scen)})
     agree_fine = 0
     for coarse, fine in pairs:
         job = {k: coarse[k] for k in ("stratum", "x_mm", "theta_deg", "phi_deg", "y_mm", "seed")}
