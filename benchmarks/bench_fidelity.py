@@ -537,6 +537,7 @@ CONVERGENCE_ROWS = (
         "m0_1ms_res025",
     ),
     ("step: 1 ms vs 0.5 ms, margin 0, 0.25 mm hint", "m0_05ms_res025", "m0_1ms_res025"),
+    ("the default vs half its step and half its mesh", "m0_05ms_res025", CONVERGED_REFERENCE),
     ("mesh: resolution hint 1 mm vs the reference (0.5 mm)", CONVERGED_REFERENCE, "m0_1ms"),
     (
         "candidate: 1 mm hint, mean-width radius, vs the reference",
