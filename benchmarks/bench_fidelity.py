@@ -501,6 +501,7 @@ CONVERGENCE = {
     "m0_1ms_res0125": contact_config(0.001, 0.000125),
     # the step at the 0.25 mm mesh
     "m0_05ms_res025": contact_config(0.0005, 0.00025),
+    "m0_025ms_res025": contact_config(0.00025, 0.00025),
     # is the 1 ms step converged? the reference at half its step
     "m0_05ms_res05": contact_config(0.0005, 0.0005),
     # the 1 mm hint (the default before the 0.5 mm one), and its step row
@@ -538,6 +539,7 @@ CONVERGENCE_ROWS = (
     ),
     ("step: 1 ms vs 0.5 ms, margin 0, 0.25 mm hint", "m0_05ms_res025", "m0_1ms_res025"),
     ("the default vs half its step and half its mesh", "m0_05ms_res025", CONVERGED_REFERENCE),
+    ("step: 0.5 ms vs 0.25 ms, 0.25 mm hint", "m0_025ms_res025", "m0_05ms_res025"),
     ("mesh: resolution hint 1 mm vs the reference (0.5 mm)", CONVERGED_REFERENCE, "m0_1ms"),
     (
         "candidate: 1 mm hint, mean-width radius, vs the reference",
