@@ -711,6 +711,28 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
     return out
 
 
+def results_any_code(done: dict, names: list[str], pairs: list[dict]) -> tuple[dict, dict]:
+    """Each config's logged episodes of ``pairs`` whatever the hash they were logged under.
+
+    Returns (config name -> episodes in pair order, config name -> the full names read).
+    A config logged under two hashes is refused: its episodes come from two codes.
+    """
+    by_name: dict = {}
+    for (f, k), d in done.items():
+        by_name.setdefault(f.rsplit("-", 1)[0], {})[k] = (f, d)
+    results, used = {}, {}
+    for n in names:
+        got = [by_name.get(n, {}).get(key(p)) for p in pairs]
+        results[n] = [g[1] for g in got if g]
+        used[n] = sorted({g[0] for g in got if g})
+        if len(used[n]) > 1:  # one config's episodes from two codes: not one row
+            raise SystemExit(
+                f"bench_fidelity: --any-code: the log holds {n} under "
+                f"{len(used[n])} hashes ({', '.join(used[n])}); keep one"
+            )
+    return results, used
+
+
 def convergence(
     pairs: list[dict], workers: int, names: list[str], report_only: bool, any_code: bool = False
 ) -> dict:
@@ -731,19 +753,7 @@ def convergence(
     if report_only:
         done = read_log(log)
         if any_code:
-            by_name: dict = {}
-            for (f, k), d in done.items():
-                by_name.setdefault(f.rsplit("-", 1)[0], {})[k] = (f, d)
-            results, used = {}, {}
-            for n in names:
-                got = [by_name.get(n, {}).get(key(p)) for p in pairs]
-                results[n] = [g[1] for g in got if g]
-                used[n] = sorted({g[0] for g in got if g})
-                if len(used[n]) > 1:  # one config's episodes from two codes: not one row
-                    raise SystemExit(
-                        f"bench_fidelity: --any-code: the log holds {n} under "
-                        f"{len(used[n])} hashes ({', '.join(used[n])}); keep one"
-                    )
+            results, used = results_any_code(done, names, pairs)
             print("read whatever the code (--any-code):", used)
         else:
             results = {

@@ -18,9 +18,7 @@ the defaults).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 from benchmarks import bench_fidelity as bf
@@ -31,22 +29,10 @@ def flips(
 ) -> list[tuple[dict, dict]]:
     """(coarse row, fine row) of every pair (of ``pairs``, default set.csv) whose outcome
     differs between the two configs; a config logged under two hashes is refused."""
-    keys = {bf.key(p) for p in (pairs if pairs is not None else bf.load_set())}
-    rows: dict = defaultdict(dict)
-    hashes: dict = defaultdict(set)
-    for line in log.read_text().splitlines():
-        try:
-            d = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a line cut by a kill
-        name = d["config"].rsplit("-", 1)[0]
-        if name in (coarse, fine) and bf.key(d) in keys:
-            rows[bf.key(d)][name] = d
-            hashes[name].add(d["config"])
-    for name, h in hashes.items():
-        if len(h) > 1:
-            raise SystemExit(f"mesh_flips: {log.name} holds {name} under {len(h)} hashes; keep one")
-    both = [(v[coarse], v[fine]) for v in rows.values() if {coarse, fine} <= set(v)]
+    pairs = pairs if pairs is not None else bf.load_set()
+    res, _ = bf.results_any_code(bf.read_log(log), [coarse, fine], pairs)
+    by = {n: {bf.key(d): d for d in res[n]} for n in (coarse, fine)}
+    both = [(by[coarse][k], by[fine][k]) for k in by[coarse] if k in by[fine]]
     print(f"{len(both)} pairs run with both meshes in {log.name}")
     return [(a, b) for a, b in both if a["success"] != b["success"]]
 
