@@ -1,12 +1,14 @@
-"""Fidelity of a simulator configuration against the reference (margin 0, 1 ms, 0.5 mm: the default).
+"""Fidelity of a simulator configuration against the converged reference (margin 0, 0.5 ms, 0.25 mm).
 
 A fixed, committed set of (parameters, seed) pairs, drawn the way a study draws them, is run
 with a candidate configuration and compared, pair by pair, with the stored outcomes of the
-reference configuration (``REFERENCE``: both hydroelastic margins 0, the 1 ms step, the 0.5 mm
-resolution hint, the paper's perturbation; the simulator's defaults, which ``converge``
-checks). The
-wall-time ratio is measured in the same run, on a stratified sample of the set that is
-simulated with both configurations on the same worker, interleaved.
+reference configuration (``REFERENCE``: both hydroelastic margins 0, the 0.5 ms step, the
+0.25 mm resolution hint, the paper's perturbation: the smallest step and mesh that converge,
+``converge`` shows it). The simulator's default (``DEFAULT``: margin 0, 1 ms, 0.5 mm; the
+command checks that it is the defaults) is judged against it by issue 23's thresholds
+(``DEFAULT_THRESHOLDS``). The wall-time ratio is measured in the same run, on a stratified
+sample of the set that is simulated with the reference, the default, the first releases'
+contact and the candidate on the same worker, interleaved.
 
     python -m benchmarks.bench_fidelity converge          # the convergence rows (below)
     python -m benchmarks.bench_fidelity reference         # benchmarks/fidelity/reference.csv
@@ -16,18 +18,19 @@ simulated with both configurations on the same worker, interleaved.
 
 ``converge``: the contact model's convergence at margin 0 (``CONVERGENCE``, every config
 naming its step, margins, resolution hint and perturbation bound): the step rows (1 ms against
-0.5 ms at the 0.5 mm and the 0.25 mm hint), the mesh rows (the pipe's resolution hint 0.5 mm
-against 0.25 mm and 0.25 mm against 0.125 mm, at 1 ms), the cheaper configurations tried against the reference (the 1 mm hint, with and
-without the mean-width radius; 2 ms; a 0.02 mm margin at 2 ms), the 1 mm hint's own step row
-and the first releases' contact (0.1 mm margins at 2 ms, 1 mm hint), each as
-agreement with its Wilson 95 % interval, successes lost and gained, per stratum and over the
-success strata, and the cost of each configuration against the first releases' per episode,
-measured in the same run on the same workers. ``--subset N`` takes a stratified subset of the
-set (``stratified_subset``); ``--report-only`` prints what the results file holds so far;
-``--configs`` runs some of them; ``--any-code`` (with ``--report-only``) reads episodes logged
-by other code too, printing the hashes read. ``reference`` writes the reference's outcomes
-(the same episodes as converge's ``m0_1ms_res05``, read from its log when it ran) to
-reference.csv.
+0.5 ms at the 0.5 mm and the 0.25 mm hint, 0.5 ms against 0.25 ms at 0.25 mm), the mesh rows
+(the pipe's resolution hint 0.5 mm against 0.25 mm and 0.25 mm against 0.125 mm, at 1 ms and
+at 0.5 ms), the default against the reference with the verdict of issue 23's thresholds, the
+cheaper configurations tried against the default (the 1 mm hint, with and without the
+mean-width radius; 2 ms; a 0.02 mm margin at 2 ms), the 1 mm hint's own step row and the first
+releases' contact (0.1 mm margins at 2 ms, 1 mm hint), each as agreement with its Wilson 95 %
+interval, successes lost and gained, per stratum and over the success strata, and the cost of
+each configuration against the first releases' per episode, measured in the same run on the
+same workers. ``--subset N`` takes a stratified subset of the set (``stratified_subset``);
+``--report-only`` prints what the results file holds so far; ``--configs`` runs some of them;
+``--any-code`` (with ``--report-only``) reads episodes logged by other code too, printing the
+hashes read. ``reference`` writes the reference's outcomes (the same episodes as converge's
+``m0_05ms_res025``, read from its log when it ran) to reference.csv.
 
 The set (``make-set``, deterministic): the certified set of the paper study at the defaults
 (docs/runs/paper: x = -1.18 mm, theta = 24.5 deg, phi = 0) and its eight grid neighbours at
@@ -53,6 +56,7 @@ import dataclasses
 import gzip
 import hashlib
 import json
+import math
 import multiprocessing as mp
 import sys
 import time
@@ -429,19 +433,13 @@ def report(ref: dict, cand: list[dict], timing: dict) -> dict:
     print("flips by reason (reference -> candidate):", dict(flips) or "none")
     out["flips"] = dict(flips)
     # bias: the chosen set and each neighbour, reference against candidate intervals
-    by_pt: dict[tuple, list] = {}
-    for r, c in pairs:
-        if r["stratum"] in ("chosen", "neighbour"):
-            by_pt.setdefault((r["x_mm"], r["theta_deg"]), []).append((r, c))
     print("chosen set and neighbours (40 seeds each), success reference vs candidate:")
-    ok = True
-    for (x, t), sub in sorted(by_pt.items()):
-        kr, kc, n = sum(r["success"] for r, _ in sub), sum(c["success"] for _, c in sub), len(sub)
-        lr, hr = _ci(kr, n)
-        inside = lr <= kc / n <= hr
-        ok &= inside
+    pts = neighbourhood([r for r, _ in pairs], cand)
+    ok = bool(pts) and all(p["inside"] for p in pts)
+    for p in pts:
         print(
-            f"  x {x:+.2f} theta {t:5.2f}: {kr}/{n} vs {kc}/{n} {'' if inside else '(outside the reference 95 % interval)'}"
+            f"  x {p['x_mm']:+.2f} theta {p['theta_deg']:5.2f}: {p['reference']}/{p['n']} vs "
+            f"{p['candidate']}/{p['n']} {'' if p['inside'] else '(outside the reference 95 % interval)'}"
         )
     out["neighbourhood_within_ci"] = bool(ok)
     cw = [c["wall_time_s"] for c in cand]
@@ -501,6 +499,8 @@ CONVERGENCE = {
     "m0_1ms_res0125": contact_config(0.001, 0.000125),
     # the step at the 0.25 mm mesh
     "m0_05ms_res025": contact_config(0.0005, 0.00025),
+    # and the mesh at that step: half its hint again
+    "m0_05ms_res0125": contact_config(0.0005, 0.000125),
     "m0_025ms_res025": contact_config(0.00025, 0.00025),
     # is the 1 ms step converged? the reference at half its step
     "m0_05ms_res05": contact_config(0.0005, 0.0005),
@@ -518,51 +518,77 @@ CONVERGENCE = {
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
     "m002_2ms_res05": contact_config(0.002, 0.0005, margin_m=2e-5),
 }
-#: The reference: margin 0 at 1 ms with the 0.5 mm resolution hint, the simulator's default.
-#: Both its rows showed it converged on the first set; on today's set neither does to +-3 (the
-#: 0.25 mm mesh does): docs/simulation.md, "At margin 0: convergence in the step and the mesh".
-CONVERGED_REFERENCE = "m0_1ms_res05"
+#: The reference: margin 0 at 0.5 ms with the 0.25 mm resolution hint, the smallest step and
+#: mesh that converge on today's set (0.5 ms against 0.25 ms at 0.25 mm, 0.25 mm against
+#: 0.125 mm at 1 ms and at 0.5 ms): docs/simulation.md, "At margin 0: convergence in the step
+#: and the mesh". 2.6x the default's CPU per episode.
+CONVERGED_REFERENCE = "m0_05ms_res025"
+#: The simulator's default (margin 0 at 1 ms, the 0.5 mm hint), judged against the reference
+#: by issue 23's thresholds (``DEFAULT_THRESHOLDS``); ``converge`` checks it is the default.
+DEFAULT_CONFIG = "m0_1ms_res05"
+#: What the default must meet against the reference (issue 23): agreement over the set and
+#: over its success strata, the bias in successes (lost - gained), and the chosen set and its
+#: 8 neighbours inside the reference's 95 % intervals.
+DEFAULT_THRESHOLDS = {"agreement": 0.985, "success_strata": 0.975, "abs_net_lost": 3}
 #: The configuration the costs are measured against (the first releases' default).
 COST_BASE = "m01_2ms"
+#: The row that judges the default (``default_verdict``).
+DEFAULT_ROW = "the default (1 ms, 0.5 mm) vs the reference (0.5 ms, 0.25 mm)"
 #: The rows printed: (label, reference config, candidate config).
 CONVERGENCE_ROWS = (
-    ("step: 1 ms vs 0.5 ms, margin 0, 0.5 mm hint", "m0_05ms_res05", CONVERGED_REFERENCE),
+    ("step: 1 ms vs 0.5 ms, margin 0, 0.5 mm hint", "m0_05ms_res05", DEFAULT_CONFIG),
     (
         "mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 1 ms",
         "m0_1ms_res025",
-        CONVERGED_REFERENCE,
+        DEFAULT_CONFIG,
     ),
     (
         "mesh: resolution hint 0.25 mm vs 0.125 mm, margin 0, 1 ms",
         "m0_1ms_res0125",
         "m0_1ms_res025",
     ),
-    ("step: 1 ms vs 0.5 ms, margin 0, 0.25 mm hint", "m0_05ms_res025", "m0_1ms_res025"),
-    ("the default vs half its step and half its mesh", "m0_05ms_res025", CONVERGED_REFERENCE),
-    ("step: 0.5 ms vs 0.25 ms, 0.25 mm hint", "m0_025ms_res025", "m0_05ms_res025"),
-    ("mesh: resolution hint 1 mm vs the reference (0.5 mm)", CONVERGED_REFERENCE, "m0_1ms"),
+    ("step: 1 ms vs 0.5 ms, margin 0, 0.25 mm hint", CONVERGED_REFERENCE, "m0_1ms_res025"),
     (
-        "candidate: 1 mm hint, mean-width radius, vs the reference",
+        "the reference's step: 0.5 ms vs 0.25 ms, 0.25 mm hint",
+        "m0_025ms_res025",
         CONVERGED_REFERENCE,
+    ),
+    (
+        "the reference's mesh: resolution hint 0.25 mm vs 0.125 mm, 0.5 ms",
+        "m0_05ms_res0125",
+        CONVERGED_REFERENCE,
+    ),
+    (
+        "mesh: resolution hint 0.5 mm vs 0.25 mm, margin 0, 0.5 ms",
+        CONVERGED_REFERENCE,
+        "m0_05ms_res05",
+    ),
+    (DEFAULT_ROW, CONVERGED_REFERENCE, DEFAULT_CONFIG),
+    ("mesh: resolution hint 1 mm vs 0.5 mm (the default), 1 ms", DEFAULT_CONFIG, "m0_1ms"),
+    (
+        "candidate: 1 mm hint, mean-width radius, vs the default",
+        DEFAULT_CONFIG,
         "m0_1ms_mw",
     ),
     ("step: 1 ms vs 0.5 ms, margin 0, 1 mm hint", "m0_05ms", "m0_1ms"),
     (
-        "the first releases' contact (0.1 mm margins, 2 ms, 1 mm hint) vs the reference",
-        CONVERGED_REFERENCE,
+        "the first releases' contact (0.1 mm margins, 2 ms, 1 mm hint) vs the default",
+        DEFAULT_CONFIG,
         "m01_2ms",
     ),
-    ("step: 2 ms vs 1 ms, margin 0, 0.5 mm hint", CONVERGED_REFERENCE, "m0_2ms_res05"),
+    ("step: 2 ms vs 1 ms, margin 0, 0.5 mm hint", DEFAULT_CONFIG, "m0_2ms_res05"),
     ("step: 2 ms vs 1 ms, margin 0, 1 mm hint", "m0_1ms", "m0_2ms"),
     (
-        "candidate: 0.02 mm margins at 2 ms vs the reference",
-        CONVERGED_REFERENCE,
+        "candidate: 0.02 mm margins at 2 ms vs the default",
+        DEFAULT_CONFIG,
         "m002_2ms_res05",
     ),
 )
-#: The reference of ``reference`` and ``compare``: margin 0 at 1 ms, the 0.5 mm resolution
-#: hint, the paper's perturbation: the default.
+#: The reference of ``reference`` and ``compare``: margin 0 at 0.5 ms, the 0.25 mm resolution
+#: hint, the paper's perturbation (converged).
 REFERENCE = CONVERGENCE[CONVERGED_REFERENCE]
+#: The simulator's defaults, named (``compare`` times a candidate against it too).
+DEFAULT = CONVERGENCE[DEFAULT_CONFIG]
 #: The first releases' contact (0.1 mm margins, 2 ms) with the paper's perturbation:
 #: "baseline" in the timings of ``compare``.
 BASELINE = CONVERGENCE[COST_BASE]
@@ -655,6 +681,66 @@ def cost_ratio(rows_a: list[dict], rows_b: list[dict]) -> dict:
     return out
 
 
+def sign_test_p(lost: int, gained: int) -> float:
+    """Two-sided sign test of the flips: the chance of a split at least this uneven if a flip
+    went either way with probability 1/2 (no bias)."""
+    n, k = lost + gained, min(lost, gained)
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def neighbourhood(ref: list[dict], cand: list[dict]) -> list[dict]:
+    """The chosen set and each neighbour: the reference's and the candidate's successes, and
+    whether the candidate's rate is inside the reference's Wilson 95 % interval."""
+    rb = {key(r): r for r in ref}
+    by_pt: dict[tuple, list] = {}
+    for c in cand:
+        r = rb.get(key(c))
+        if r is not None and r["stratum"] in ("chosen", "neighbour"):
+            by_pt.setdefault((r["x_mm"], r["theta_deg"], r["phi_deg"]), []).append((r, c))
+    out = []
+    for (x, t, ph), sub in sorted(by_pt.items()):
+        kr, kc, n = sum(r["success"] for r, _ in sub), sum(c["success"] for _, c in sub), len(sub)
+        lo, hi = _ci(kr, n)
+        out.append(
+            {
+                "x_mm": x,
+                "theta_deg": t,
+                "phi_deg": ph,
+                "n": n,
+                "reference": kr,
+                "candidate": kc,
+                "inside": bool(lo <= kc / n <= hi),
+            }
+        )
+    return out
+
+
+def default_verdict(ref: list[dict], cand: list[dict]) -> dict:
+    """The default (``cand``) against the reference by ``DEFAULT_THRESHOLDS``."""
+    t = compare_outcomes(ref, cand)
+    pts = neighbourhood(ref, cand)
+    th = DEFAULT_THRESHOLDS
+    v = {
+        "agreement": t["agreement"],
+        "success_strata": t["success_strata"]["agreement"],
+        "net_lost": t["net_lost"],
+        "sign_test_p": sign_test_p(t["lost"], t["gained"]),
+        "points": len(pts),
+        "neighbourhood_within_ci": bool(pts) and all(p["inside"] for p in pts),
+        "neighbourhood": pts,
+    }
+    v["met"] = bool(
+        v["agreement"] >= th["agreement"]
+        and v["success_strata"] >= th["success_strata"]
+        and abs(v["net_lost"]) <= th["abs_net_lost"]
+        and v["neighbourhood_within_ci"]
+    )
+    return v
+
+
 def _tally_line(t: dict) -> str:
     lo, hi = t["agreement_ci"]
     return (
@@ -667,14 +753,13 @@ def _tally_line(t: dict) -> str:
 def print_convergence(results: dict[str, list[dict]]) -> dict:
     """Print the convergence rows and the cost of each config against the default; return them."""
     out: dict = {"rows": {}, "cost_vs_default": {}}
-    out["reference_is_default"] = is_the_default(REFERENCE)
+    out["default_is_default"] = is_the_default(DEFAULT)
     print(
-        f"the reference ({CONVERGED_REFERENCE}) "
+        f"the reference: {CONVERGED_REFERENCE} (converged); the default: {DEFAULT_CONFIG}, "
         + (
-            "is the simulator's defaults (scenario, settings and perturbation): the default "
-            "agrees with it by construction"
-            if out["reference_is_default"]
-            else "is NOT the simulator's defaults: compare the default against it"
+            "which is the simulator's defaults (scenario, settings and perturbation)"
+            if out["default_is_default"]
+            else "which is NOT the simulator's defaults: the default row judges another config"
         )
     )
     for label, ref_name, cand_name in CONVERGENCE_ROWS:
@@ -688,6 +773,18 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
         print(f"  success strata {_tally_line(t['success_strata'])}")
         for s, ts in t["by_stratum"].items():
             print(f"    {s:9s} {_tally_line(ts)}")
+    ref_rows, cand_rows = (results.get(n, []) for n in (CONVERGED_REFERENCE, DEFAULT_CONFIG))
+    if compare_outcomes(ref_rows, cand_rows)["n"]:
+        out["default_verdict"] = v = default_verdict(ref_rows, cand_rows)
+        print(
+            f"the default against the reference, issue 23's thresholds: agreement "
+            f"{v['agreement']:.3f} (>= {DEFAULT_THRESHOLDS['agreement']}), success strata "
+            f"{v['success_strata']:.3f} (>= {DEFAULT_THRESHOLDS['success_strata']}), net "
+            f"{v['net_lost']:+d} (within +-{DEFAULT_THRESHOLDS['abs_net_lost']}; the flips' "
+            f"sign test p = {v['sign_test_p']:.2f}), chosen set and neighbours inside the "
+            f"reference's 95 % intervals: {v['neighbourhood_within_ci']} ({v['points']} points)"
+            f" -> {'MET' if v['met'] else 'NOT MET'}"
+        )
     for name in CONVERGENCE:
         if name == COST_BASE or not results.get(name):
             continue
@@ -768,6 +865,7 @@ def convergence(
             "m0_1ms_res025",
             "m0_1ms_res0125",
             "m0_05ms_res025",
+            "m0_05ms_res0125",
             "m0_1ms",
             "m0_05ms",
             "m0_1ms_mw",
@@ -883,9 +981,9 @@ def main(argv: list[str] | None = None) -> int:
     name = "candidate-" + conf_hash(dict(cand, code=code_hash()))
     print(f"candidate {name}: {json.dumps(cand)}")
     tsample = timing_sample(pairs, a.timing) if a.command == "compare" else []
-    confs = {"reference": REFERENCE, "baseline": BASELINE, name: cand}
-    # the timed sample first, the three configurations interleaved on the same workers
-    jobs = [(n, p) for p in tsample for n in ("reference", "baseline", name)]
+    confs = {"reference": REFERENCE, "default": DEFAULT, "baseline": BASELINE, name: cand}
+    # the timed sample first, the four configurations interleaved on the same workers
+    jobs = [(n, p) for p in tsample for n in ("reference", "default", "baseline", name)]
     timed = {key(t) for t in tsample}
     if not a.timing_only:
         jobs += [(name, p) for p in pairs if key(p) not in timed]
@@ -902,7 +1000,7 @@ def main(argv: list[str] | None = None) -> int:
     if tref:
         print(f"{mismatch} of {len(tref)} re-run reference episodes differ from the stored ones")
     timing = {}
-    for n in ("reference", "baseline"):
+    for n in ("reference", "default", "baseline"):
         ks = [key(t) for t in tsample]
         if ks:
             timing[n] = tuple(

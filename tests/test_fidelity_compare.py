@@ -69,11 +69,60 @@ def test_convergence_rows_are_printed_from_the_results(capsys):
     assert "no pairs run by both yet" in text  # the mesh row has no results
 
 
-def test_the_fidelity_reference_is_the_simulators_default_and_the_1_mm_hint_is_not():
-    assert bf.is_the_default(bf.REFERENCE)
+def test_the_fidelity_default_is_the_simulators_default_and_the_reference_is_finer():
+    assert bf.is_the_default(bf.DEFAULT)
+    assert not bf.is_the_default(bf.REFERENCE)  # the converged reference: half step, half mesh
     assert not bf.is_the_default(bf.CONVERGENCE["m0_1ms"])  # another mesh
     assert not bf.is_the_default(bf.CONVERGENCE["m0_05ms_res05"])  # another step
-    assert not bf.is_the_default(dict(bf.REFERENCE, perturbation_max_mm=0.49))  # wider draw
+    assert not bf.is_the_default(dict(bf.DEFAULT, perturbation_max_mm=0.49))  # wider draw
+    ref, default = bf.REFERENCE, bf.DEFAULT
+    assert ref["sim"]["time_step_s"] == default["sim"]["time_step_s"] / 2
+    hint = "contact.pipe.resolution_hint_m"
+    assert ref["scenario"][hint] == default["scenario"][hint] / 2
+
+
+def test_the_flips_sign_test_is_the_two_sided_binomial_tail():
+    assert bf.sign_test_p(0, 0) == 1.0
+    assert bf.sign_test_p(7, 0) == pytest.approx(2 / 2**7)  # all seven one way: p = 0.016
+    assert bf.sign_test_p(5, 2) == pytest.approx(2 * (1 + 7 + 21) / 2**7)  # 0.45
+    assert bf.sign_test_p(2, 5) == bf.sign_test_p(5, 2)
+    assert bf.sign_test_p(3, 3) == 1.0
+
+
+def _neighbourhood_rows(k_ref: int, k_cand: int, n: int = 40) -> tuple[list[dict], list[dict]]:
+    """The chosen set with k_ref successes of n in the reference, k_cand in the candidate."""
+    base = {"stratum": "chosen", "x_mm": 0.0, "theta_deg": 20.0, "phi_deg": 0.0, "y_mm": 10.0}
+    ref = [dict(base, seed=i, success=i < k_ref, reason="") for i in range(n)]
+    cand = [dict(base, seed=i, success=i < k_cand, reason="") for i in range(n)]
+    return ref, cand
+
+
+def test_the_default_verdict_applies_each_of_issue_23s_thresholds():
+    ref, cand = _neighbourhood_rows(40, 40)
+    v = bf.default_verdict(ref, cand)
+    assert v["met"] and v["agreement"] == 1.0 and v["points"] == 1
+    # 4 of 40 lost: agreement 0.9 < 0.985, net +4, and 36/40 outside [0.912, 1]
+    v = bf.default_verdict(*_neighbourhood_rows(40, 36))
+    assert not v["met"] and v["net_lost"] == 4 and not v["neighbourhood_within_ci"]
+    # on a large set the bias alone fails it: 4 lost among 400 agreeing grid pairs
+    grid = [
+        {
+            "stratum": "grid",
+            "x_mm": 1.0,
+            "theta_deg": 0.0,
+            "phi_deg": 0.0,
+            "y_mm": 10.0,
+            "seed": 100 + i,
+            "success": i < 4,
+            "reason": "",
+        }
+        for i in range(400)
+    ]
+    lost = [dict(g, success=False) for g in grid]
+    v = bf.default_verdict(ref + grid, cand + lost)
+    assert v["agreement"] >= 0.985 and v["net_lost"] == 4 and not v["met"]
+    v = bf.default_verdict(ref + grid, cand + lost[1:] + grid[:1])  # 3 lost: within +-3
+    assert v["met"]
 
 
 def test_report_only_with_any_code_reads_episodes_logged_by_other_code(
