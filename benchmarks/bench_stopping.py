@@ -172,6 +172,8 @@ def summarise(name: str, land, runs: list[dict], wall_s: float) -> dict:
         "stop_total_mean": float(arr("stop", "total").mean()),
         "fixed_total_mean": float(arr("fixed", "total").mean()),
         "saving": float(arr("fixed", "total").mean() / arr("stop", "total").mean()),
+        # each run's own saving (fixed / rule, the same seed), for their mean
+        "saving_per_run": (arr("fixed", "total") / arr("stop", "total")).tolist(),
         "stop_truth_mean": float(arr("stop", "truth").mean()),
         "fixed_truth_mean": float(arr("fixed", "truth").mean()),
         "stop_truth_min": float(arr("stop", "truth").min()),
@@ -217,9 +219,13 @@ def print_surrogate(rows: list[dict], stop: StopConfig, iterations: int) -> None
     tot_r = np.mean([r["stop_total_mean"] for r in rows])
     tot_f = np.mean([r["fixed_total_mean"] for r in rows])
     worst = max(r["rule_ms_per_check"] for r in rows)
+    per_run = np.concatenate([r["saving_per_run"] for r in rows])
     print(
         f"\nAll landscapes: {tot_r:.0f} vs {tot_f:.0f} simulations on average"
-        f" ({tot_f / tot_r:.2f}x fewer); the rule costs at most {worst:.2f} ms per check,"
+        f" ({tot_f / tot_r:.2f}x fewer, the ratio of the means); each run's own saving"
+        f" (fixed / rule, same seed), over all {len(per_run)} runs: mean {per_run.mean():.2f}x,"
+        f" geometric mean {np.exp(np.log(per_run).mean()):.2f}x, median"
+        f" {np.median(per_run):.2f}x; the rule costs at most {worst:.2f} ms per check,"
         f" {max(r['rule_ms_per_run'] for r in rows):.1f} ms per 3000-simulation run."
         f" Wall: {sum(r['wall_s'] for r in rows):.0f} s.\n"
     )

@@ -44,10 +44,11 @@ contact:
     # at the surface), i.e. a stiffness of E / radius per unit of penetration depth, chosen so
     # that penetrations stay at micrometres and square edges act square (docs/simulation.md).
     hydroelastic_modulus_Pa: 1.0e+11
-    # 0.5 mm: a 76-gon section (Drake: ceil(2 pi r / hint) vertices). The mesh convergence of
-    # docs/simulation.md: 0.5 mm agrees with 0.25 mm on the fidelity set with no bias; the
-    # 1 mm hint loses successes against it (net +6 of 1260), and enlarging the 1 mm pipe to
-    # the 38-gon's mean width makes that worse (net +12), so the bias is not the radius.
+    # 0.5 mm: a 76-gon section (Drake: ceil(2 pi r / hint) vertices). The convergence of
+    # docs/simulation.md: with the 1 ms step it agrees with the converged reference (0.5 ms,
+    # 0.25 mm) on 1253 of 1260 fidelity pairs, net +3; against 0.25 mm alone it gains 7 at the
+    # 150 N stop. The 1 mm hint lost successes against 0.5 mm (net +6 on the first set), and
+    # enlarging the 1 mm pipe to the 38-gon's mean width made it worse (net +12).
     resolution_hint_m: 0.0005
     radius_compensation: none          # or mean_width (docs/simulation.md, "Resolution hint")
     hunt_crossley_dissipation_s_m: 5.0

@@ -24,8 +24,8 @@
 #   3 x (1 - 0.95) = 0.15 (the default max_half_width, scaled with the target; a fixed 0.03
 #   kept this study at its 400 cap, the leader staying at +-0.05-0.08 after the bandwidth
 #   re-selection at 200). Measured (Drake, seed 0, today's defaults, BENCHMARKS.md): learning
-#   stops at the check at 252 (256 told), the race certifies x = -0.88 mm, theta = 28.6 deg
-#   at 82/82 (20 of 20 in the reference map); 378 simulations in all (the first releases'
+#   stops at the check at 200 (204 told), the race certifies x = -0.88 mm, theta = 28.6 deg
+#   at 82/82 (20 of 20 in the reference map); 326 simulations in all (the first releases'
 #   fixed budget: 522).
 name: quick
 iterations: 400

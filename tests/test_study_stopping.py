@@ -272,3 +272,25 @@ def test_the_stop_flag_sets_the_fixed_budget_and_is_recorded_in_the_run(tmp_path
     assert yaml.safe_load((out / "config.yaml").read_text())["learn"]["stop"]["kind"] == (
         "iterations"
     )
+
+
+def test_the_first_releases_contact_studies_differ_from_the_shipped_ones_in_contact_alone(
+    monkeypatch,
+):
+    """benchmarks/studies time the stopping issue's targets at the contact they were set for."""
+    from dataclasses import replace
+
+    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.study.config import load_study
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)  # their scenario path is relative to the repository's root
+    for name in ("paper", "quick"):
+        mine = load_study(root / "benchmarks" / "studies" / f"{name}_first_releases_contact.yaml")
+        shipped = load_study(name)
+        assert mine.simulator.scenario == "benchmarks/studies/first_releases_contact.yaml"
+        assert replace(mine, name=shipped.name, simulator=shipped.simulator) == shipped
+        assert replace(mine.simulator, scenario=None) == shipped.simulator
+    sc = load_scenario(root / "benchmarks" / "studies" / "first_releases_contact.yaml")
+    assert (sc.contact.pipe.margin_m, sc.contact.fitting.margin_m) == (1e-4, 1e-4)
+    assert sc.contact.pipe.resolution_hint_m == 1e-3 and sc.sim.time_step_s == 0.002
