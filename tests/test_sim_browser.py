@@ -113,9 +113,8 @@ def test_replay_caption_names_the_episode_with_its_outcome_and_diagnostics(recor
 #: Records every line the page's player writes into ``#pih-phase`` (once per animation frame:
 #: "movement: t = T s, speed Sx" and " (paused)" / " (end, looping)" when not playing), so a
 #: test reads the player's own (time, time scale) pairs instead of sampling them between frames.
-#: ``restart`` marks the line of the frame in which the player starts a new loop: it is written
-#: with the time before the restart and the old time scale (the player sets the scale of the
-#: new loop on its next frame), so the checks leave it out.
+#: ``restart`` marks the line of the frame in which the player starts a new loop: it must
+#: already show the new loop's time and time scale.
 WATCH_PHASE = """() => {
     window.pihSeen = [];
     new MutationObserver((records) => {
@@ -152,7 +151,7 @@ def test_replay_plays_the_contact_phase_slowed_and_loops(recorded, page):
     slow_from = cfg["slowFrom"]
     assert 0.3 < slow_from < 0.8  # just before the planned first touch
     page.evaluate(WATCH_PHASE)
-    playing = "e.state === '' && !e.restart"
+    playing = "e.state === ''"
     # the approach at real speed: the player seen at a time before slowFrom, playing
     page.evaluate("() => window.viewer.animator.seek(0.02)")
     early = _seen(page, f"{playing} && e.t < {slow_from - 0.01}")
@@ -178,11 +177,15 @@ def test_replay_plays_the_contact_phase_slowed_and_loops(recorded, page):
         e
         for e in entries
         if e["state"] == ""
-        and not e["restart"]
         and abs(e["t"] - slow_from) > 1e-3  # the line rounds t to 1 ms
         and e["speed"] != (1.0 if e["t"] < slow_from else cfg["slow"])
     ]
     assert len(entries) >= 3 and wrong == []
+    # the frame that restarted the loop shows the new loop: its start, at real speed
+    restarts = [e for e in entries if e["restart"]]
+    assert restarts and all(
+        e["state"] == "" and e["t"] < slow_from and e["speed"] == 1.0 for e in restarts
+    )
     assert not page.errors
 
 

@@ -204,7 +204,15 @@ _PLAYER = """<script>
     const f = a.folder.__folders && a.folder.__folders["default"];
     if (f) f.__controllers.forEach((c) => { if (c.property === "timeScale") c.updateDisplay(); });
   }
-  function restart(a) { a.reset(); a.play(); segment = null; }
+  // The time scale of the segment t is in (the approach at real speed, contact slowed).
+  function syncScale(a, t) {
+    const seg = t < cfg.slowFrom ? 0 : 1;
+    if (cfg.auto && seg !== segment) setScale(a, seg ? cfg.slow : 1.0);
+    segment = seg;
+  }
+  // A new loop starts with its own scale at once: the frame that restarts writes the new
+  // loop's time and scale, not the old loop's.
+  function restart(a) { a.reset(); a.play(); segment = null; syncScale(a, now(a)); }
   window.addEventListener("message", (ev) => {
     const a = window.viewer && window.viewer.animator;
     if (a && ev.data && ev.data.pih === "restart") restart(a);
@@ -213,11 +221,9 @@ _PLAYER = """<script>
     requestAnimationFrame(tick);
     const a = window.viewer && window.viewer.animator;
     if (!a || !a.actions.length) return;
-    const t = now(a);
+    let t = now(a);
     if (a.playing) {
-      const seg = t < cfg.slowFrom ? 0 : 1;
-      if (cfg.auto && seg !== segment) setScale(a, seg ? cfg.slow : 1.0);
-      segment = seg;
+      syncScale(a, t);
       lastT = t;
     } else if (wasPlaying && t === 0 && lastT > 0 && cfg.loop) {
       // Finished by itself (Meshcat pauses and rewinds the actions without redrawing, so the
@@ -226,7 +232,7 @@ _PLAYER = """<script>
     }
     wasPlaying = a.playing;
     if (holdUntil !== null && !a.playing && performance.now() >= holdUntil) {
-      holdUntil = null; cfg.loops += 1; restart(a);
+      holdUntil = null; cfg.loops += 1; restart(a); t = now(a);
     }
     const shown = a.playing ? t : (holdUntil !== null ? a.duration : t);
     const el = $("pih-phase");
