@@ -491,18 +491,18 @@ def contact_config(
 #: The convergence configurations (the speed rules of the sim settings kept: the start
 #: clearance, 0.5 mm, stays >= every margin here).
 CONVERGENCE = {
-    # the reference and the default: margin 0, 1 ms, the 0.5 mm hint
+    # the default: margin 0, 1 ms, the 0.5 mm hint
     "m0_1ms_res05": contact_config(0.001, 0.0005),
     # is the 0.5 mm mesh converged? the same at half its hint
     "m0_1ms_res025": contact_config(0.001, 0.00025),
     # and the 0.25 mm one? at half its hint again
     "m0_1ms_res0125": contact_config(0.001, 0.000125),
-    # the step at the 0.25 mm mesh
+    # the step at the 0.25 mm mesh (0.5 ms: the reference)
     "m0_05ms_res025": contact_config(0.0005, 0.00025),
     # and the mesh at that step: half its hint again
     "m0_05ms_res0125": contact_config(0.0005, 0.000125),
     "m0_025ms_res025": contact_config(0.00025, 0.00025),
-    # is the 1 ms step converged? the reference at half its step
+    # is the 1 ms step converged? the default at half its step
     "m0_05ms_res05": contact_config(0.0005, 0.0005),
     # the 1 mm hint (the default before the 0.5 mm one), and its step row
     "m0_1ms": contact_config(0.001, 0.001),
@@ -530,6 +530,8 @@ DEFAULT_CONFIG = "m0_1ms_res05"
 #: over its success strata, the bias in successes (lost - gained), and the chosen set and its
 #: 8 neighbours inside the reference's 95 % intervals.
 DEFAULT_THRESHOLDS = {"agreement": 0.985, "success_strata": 0.975, "abs_net_lost": 3}
+#: The chosen set and its 8 grid neighbours: the verdict needs all of them.
+NEIGHBOURHOOD_POINTS = 9
 #: The configuration the costs are measured against (the first releases' default).
 COST_BASE = "m01_2ms"
 #: The row that judges the default (``default_verdict``).
@@ -733,7 +735,8 @@ def default_verdict(ref: list[dict], cand: list[dict]) -> dict:
         "neighbourhood": pts,
     }
     v["met"] = bool(
-        v["agreement"] >= th["agreement"]
+        v["points"] == NEIGHBOURHOOD_POINTS  # a subset of the set is not a verdict
+        and v["agreement"] >= th["agreement"]
         and v["success_strata"] >= th["success_strata"]
         and abs(v["net_lost"]) <= th["abs_net_lost"]
         and v["neighbourhood_within_ci"]
@@ -751,8 +754,9 @@ def _tally_line(t: dict) -> str:
 
 
 def print_convergence(results: dict[str, list[dict]]) -> dict:
-    """Print the convergence rows and the cost of each config against the default; return them."""
-    out: dict = {"rows": {}, "cost_vs_default": {}}
+    """Print the convergence rows, the default's verdict and the cost of each config against
+    the first releases' contact (``COST_BASE``); return them."""
+    out: dict = {"rows": {}, "cost_vs_base": {}}
     out["default_is_default"] = is_the_default(DEFAULT)
     print(
         f"the reference: {CONVERGED_REFERENCE} (converged); the default: {DEFAULT_CONFIG}, "
@@ -782,14 +786,14 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
             f"{v['success_strata']:.3f} (>= {DEFAULT_THRESHOLDS['success_strata']}), net "
             f"{v['net_lost']:+d} (within +-{DEFAULT_THRESHOLDS['abs_net_lost']}; the flips' "
             f"sign test p = {v['sign_test_p']:.2f}), chosen set and neighbours inside the "
-            f"reference's 95 % intervals: {v['neighbourhood_within_ci']} ({v['points']} points)"
-            f" -> {'MET' if v['met'] else 'NOT MET'}"
+            f"reference's 95 % intervals: {v['neighbourhood_within_ci']} ({v['points']} of "
+            f"{NEIGHBOURHOOD_POINTS} points) -> {'MET' if v['met'] else 'NOT MET'}"
         )
     for name in CONVERGENCE:
         if name == COST_BASE or not results.get(name):
             continue
         c = cost_ratio(results[name], results.get(COST_BASE, []))
-        out["cost_vs_default"][name] = c
+        out["cost_vs_base"][name] = c
         if c["n"]:
             cpu, wall = c["cpu_s"], c["wall_time_s"]
             print(
@@ -981,9 +985,13 @@ def main(argv: list[str] | None = None) -> int:
     name = "candidate-" + conf_hash(dict(cand, code=code_hash()))
     print(f"candidate {name}: {json.dumps(cand)}")
     tsample = timing_sample(pairs, a.timing) if a.command == "compare" else []
-    confs = {"reference": REFERENCE, "default": DEFAULT, "baseline": BASELINE, name: cand}
+    # the log names each timed configuration by its role and its overrides' hash: a changed
+    # REFERENCE (or DEFAULT) is not read from the episodes of the one before
+    roles = {"reference": REFERENCE, "default": DEFAULT, "baseline": BASELINE}
+    logged = {r: f"{r}-{conf_hash(c)}" for r, c in roles.items()}
+    confs = {logged[r]: c for r, c in roles.items()} | {name: cand}
     # the timed sample first, the four configurations interleaved on the same workers
-    jobs = [(n, p) for p in tsample for n in ("reference", "default", "baseline", name)]
+    jobs = [(n, p) for p in tsample for n in (*logged.values(), name)]
     timed = {key(t) for t in tsample}
     if not a.timing_only:
         jobs += [(name, p) for p in pairs if key(p) not in timed]
@@ -995,16 +1003,18 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     ref = load_reference()
     by = {n: {key(r): r for r in rows if r["config"] == n} for n in confs}
-    tref = list(by["reference"].values())
+    tref = list(by[logged["reference"]].values())
     mismatch = sum(ref[key(r)]["success"] != r["success"] for r in tref)
     if tref:
         print(f"{mismatch} of {len(tref)} re-run reference episodes differ from the stored ones")
     timing = {}
-    for n in ("reference", "default", "baseline"):
+    for n in roles:
         ks = [key(t) for t in tsample]
         if ks:
             timing[n] = tuple(
-                sum(by[c][k][f] for k in ks) for f in ("wall_time_s", "cpu_s") for c in (n, name)
+                sum(by[c][k][f] for k in ks)
+                for f in ("wall_time_s", "cpu_s")
+                for c in (logged[n], name)
             ) + (len(ks),)
     summary = report(ref, [by[name][key(p)] for p in pairs], timing)
     summary["candidate"] = cand

@@ -65,16 +65,13 @@ def study_config(seed: int, iterations: int, batch: int) -> StudyConfig:
     )
 
 
-def learn(landscape, cfg: StudyConfig, stop: StopConfig) -> dict:
-    """One learning run to ``cfg.iterations`` in ``LearnLoop``'s call order (lookahead 1).
-
-    Returns where the rule stopped and the candidates there and at the end of the budget.
-    """
-    grid, k = landscape.grid, cfg.resample.candidates
-    learner = learners.make_learner(cfg, grid)
-    rule = StopRule(stop, cfg.iterations)
+def learning_steps(landscape, cfg: StudyConfig):
+    """The default learner on ``landscape`` in ``LearnLoop``'s call order (lookahead 1): one
+    batch asked ahead, each told as it comes back. Yields (learner, simulations told) after
+    every tell; the caller asks for the next batch by resuming the generator."""
+    learner = learners.make_learner(cfg, landscape.grid)
     queue: deque = deque()
-    asked = 0
+    asked = told = 0
 
     def ask() -> None:
         nonlocal asked
@@ -85,7 +82,6 @@ def learn(landscape, cfg: StudyConfig, stop: StopConfig) -> dict:
 
     ask()
     ask()
-    told, at_stop, rule_s = 0, None, 0.0
     while queue:
         start, idx = queue.popleft()
         out = [
@@ -94,13 +90,25 @@ def learn(landscape, cfg: StudyConfig, stop: StopConfig) -> dict:
         ]
         learner.tell(idx, np.array(out, dtype=bool))
         told += len(idx)
+        yield learner, told
+        ask()
+
+
+def learn(landscape, cfg: StudyConfig, stop: StopConfig) -> dict:
+    """One learning run to ``cfg.iterations`` (``learning_steps``).
+
+    Returns where the rule stopped and the candidates there and at the end of the budget.
+    """
+    k = cfg.resample.candidates
+    rule = StopRule(stop, cfg.iterations)
+    at_stop, rule_s, learner, told = None, 0.0, None, 0
+    for learner, told in learning_steps(landscape, cfg):
         if at_stop is None:
             t0 = time.perf_counter()
             decision = rule.observe(learner, told)
             rule_s += time.perf_counter() - t0
             if decision.stop:
                 at_stop = {"n": told, "cands": learners.best(learner, k), "reason": decision.reason}
-        ask()
     return {
         "stop": at_stop,
         "fixed": {"n": told, "cands": learners.best(learner, k)},

@@ -1,7 +1,7 @@
 """Why the time step cannot grow: the first contact of one episode at several time steps.
 
-Runs one (parameters, seed) pair with the simulator's defaults (today the fidelity
-benchmark's reference: margin 0, the 0.5 mm hint, the skipped approach and the early success)
+Runs one (parameters, seed) pair with the simulator's defaults (the fidelity benchmark's
+``DEFAULT``: margin 0, the 0.5 mm hint, the skipped approach and the early success)
 at each time step and prints the outcome, then the contact force
 on the pipe, the pipe end's depth and lateral offset in the bore, and the lift of the
 fitting on its slide, at fixed times after the first contact. Instrumentation only: the
@@ -22,8 +22,8 @@ import sys
 
 import numpy as np
 
+from benchmarks.bench_fidelity import DEFAULT, build_runner
 from benchmarks.bench_fidelity import FIRST_CHOSEN as CHOSEN
-from benchmarks.bench_fidelity import REFERENCE, build_runner
 from pih_drake.params import ActionParams
 
 #: Times after the first contact to print, ms.
@@ -52,7 +52,7 @@ def trace(x_mm: float, theta_deg: float, phi_deg: float, seed: int, dt: float) -
             )
         return status
 
-    runner = build_runner({"sim": dict(REFERENCE["sim"], time_step_s=dt), "scenario": {}})
+    runner = build_runner({"sim": dict(DEFAULT["sim"], time_step_s=dt), "scenario": {}})
     M.EpisodeMonitor.__call__ = watched
     try:
         result = runner.run(ActionParams(x_mm, theta_deg, phi_deg, 10.0), seed)

@@ -15,15 +15,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections import deque
-
-import numpy as np
 
 from benchmarks import bench_stopping as bs
 from benchmarks.lib.landscapes import LANDSCAPES
 from pih_drake.learning.stopping import StopConfig, StopRule
-from pih_drake.study import learners
-from pih_drake.study.seeds import episode_seed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,28 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     land = LANDSCAPES[a.landscape]()
     cfg = bs.study_config(a.seed, a.iterations, 4)
-    learner = learners.make_learner(cfg, land.grid)
     rule = StopRule(StopConfig(kind="stable"), a.iterations)
-    queue: deque = deque()
-    asked = told = 0
-
-    def ask() -> None:
-        nonlocal asked
-        n = min(cfg.learner.batch_size, a.iterations - asked)
-        if n > 0:
-            queue.append((asked, np.asarray(learner.ask(n), dtype=int).reshape(-1)))
-            asked += n
-
-    ask()
-    ask()
-    while queue:
-        start, idx = queue.popleft()
-        out = [
-            land.simulate(int(i), episode_seed(a.seed, "learn", start + j))
-            for j, i in enumerate(idx)
-        ]
-        learner.tell(idx, np.array(out, dtype=bool))
-        told += len(idx)
+    for learner, told in bs.learning_steps(land, cfg):
         before = len(rule.checks)
         d = rule.observe(learner, told)
         if len(rule.checks) > before:
@@ -68,7 +43,6 @@ def main(argv: list[str] | None = None) -> int:
         if d.stop:
             print(f"stopped after {told}: {d.reason}")
             return 0
-        ask()
     return 0
 
 

@@ -46,8 +46,8 @@ contact:
     hydroelastic_modulus_Pa: 1.0e+11
     # 0.5 mm: a 76-gon section (Drake: ceil(2 pi r / hint) vertices). The convergence of
     # docs/simulation.md: with the 1 ms step it agrees with the converged reference (0.5 ms,
-    # 0.25 mm) on 1253 of 1260 fidelity pairs, net +3; against 0.25 mm alone it gains 7 at the
-    # 150 N stop. The 1 mm hint lost successes against 0.5 mm (net +6 on the first set), and
+    # 0.25 mm) on 1253 of 1260 fidelity pairs, net +3; against 0.25 mm alone it gains 7 (6 at
+    # the 150 N stop). The 1 mm hint lost successes against 0.5 mm (net +6 on the first set), and
     # enlarging the 1 mm pipe to the 38-gon's mean width made it worse (net +12).
     resolution_hint_m: 0.0005
     radius_compensation: none          # or mean_width (docs/simulation.md, "Resolution hint")

@@ -60,7 +60,7 @@ def test_stratified_subset_keeps_the_strata_shares_of_the_fidelity_set():
 
 def test_convergence_rows_are_printed_from_the_results(capsys):
     rows = _tiny()
-    label, ref_name, cand_name = bf.CONVERGENCE_ROWS[0]  # the step row at the reference's mesh
+    label, ref_name, cand_name = bf.CONVERGENCE_ROWS[0]  # the step row at the default's mesh
     out = bf.print_convergence({ref_name: rows["ref"], cand_name: rows["cand"]})
     step = out["rows"][label]
     assert (step["agree"], step["lost"], step["gained"]) == (3, 1, 2)
@@ -90,29 +90,42 @@ def test_the_flips_sign_test_is_the_two_sided_binomial_tail():
 
 
 def _neighbourhood_rows(k_ref: int, k_cand: int, n: int = 40) -> tuple[list[dict], list[dict]]:
-    """The chosen set with k_ref successes of n in the reference, k_cand in the candidate."""
-    base = {"stratum": "chosen", "x_mm": 0.0, "theta_deg": 20.0, "phi_deg": 0.0, "y_mm": 10.0}
-    ref = [dict(base, seed=i, success=i < k_ref, reason="") for i in range(n)]
-    cand = [dict(base, seed=i, success=i < k_cand, reason="") for i in range(n)]
+    """The chosen set and its 8 neighbours, n seeds each: the chosen set with k_ref successes
+    in the reference and k_cand in the candidate, the neighbours all successes in both."""
+    ref, cand = [], []
+    for p in range(bf.NEIGHBOURHOOD_POINTS):
+        base = {
+            "stratum": "chosen" if p == 0 else "neighbour",
+            "x_mm": 0.3 * p,
+            "theta_deg": 20.0,
+            "phi_deg": 0.0,
+            "y_mm": 10.0,
+        }
+        kr, kc = (k_ref, k_cand) if p == 0 else (n, n)
+        ref += [dict(base, seed=100 * p + i, success=i < kr, reason="") for i in range(n)]
+        cand += [dict(base, seed=100 * p + i, success=i < kc, reason="") for i in range(n)]
     return ref, cand
 
 
 def test_the_default_verdict_applies_each_of_issue_23s_thresholds():
     ref, cand = _neighbourhood_rows(40, 40)
     v = bf.default_verdict(ref, cand)
-    assert v["met"] and v["agreement"] == 1.0 and v["points"] == 1
-    # 4 of 40 lost: agreement 0.9 < 0.985, net +4, and 36/40 outside [0.912, 1]
+    assert v["met"] and v["agreement"] == 1.0 and v["points"] == 9
+    # a part of the neighbourhood is not a verdict, however well it agrees
+    v = bf.default_verdict(ref[40:], cand[40:])
+    assert v["points"] == 8 and v["agreement"] == 1.0 and not v["met"]
+    # 4 of the chosen set's 40 lost: net +4, and 36/40 is outside [0.912, 1]
     v = bf.default_verdict(*_neighbourhood_rows(40, 36))
     assert not v["met"] and v["net_lost"] == 4 and not v["neighbourhood_within_ci"]
     # on a large set the bias alone fails it: 4 lost among 400 agreeing grid pairs
     grid = [
         {
             "stratum": "grid",
-            "x_mm": 1.0,
+            "x_mm": 5.0,
             "theta_deg": 0.0,
             "phi_deg": 0.0,
             "y_mm": 10.0,
-            "seed": 100 + i,
+            "seed": 10_000 + i,
             "success": i < 4,
             "reason": "",
         }
@@ -120,8 +133,9 @@ def test_the_default_verdict_applies_each_of_issue_23s_thresholds():
     ]
     lost = [dict(g, success=False) for g in grid]
     v = bf.default_verdict(ref + grid, cand + lost)
-    assert v["agreement"] >= 0.985 and v["net_lost"] == 4 and not v["met"]
-    v = bf.default_verdict(ref + grid, cand + lost[1:] + grid[:1])  # 3 lost: within +-3
+    assert v["agreement"] >= 0.985 and v["neighbourhood_within_ci"]
+    assert v["net_lost"] == 4 and not v["met"]
+    v = bf.default_verdict(ref + grid, cand + grid[:1] + lost[1:])  # 3 lost: within +-3
     assert v["met"]
 
 
