@@ -274,10 +274,9 @@ def test_the_stop_flag_sets_the_fixed_budget_and_is_recorded_in_the_run(tmp_path
     )
 
 
-def test_the_first_releases_contact_studies_differ_from_the_shipped_ones_in_contact_alone(
-    monkeypatch,
-):
-    """benchmarks/studies time the stopping issue's targets at the contact they were set for."""
+def test_the_benchmark_studies_differ_from_the_shipped_ones_in_contact_alone(monkeypatch):
+    """benchmarks/studies: the stopping issue's targets timed at the contact they were set
+    for, and the paper study at the fidelity benchmark's converged reference."""
     from dataclasses import replace
 
     from pih_drake.cell.scenario import load_scenario
@@ -285,12 +284,24 @@ def test_the_first_releases_contact_studies_differ_from_the_shipped_ones_in_cont
 
     root = Path(__file__).resolve().parents[1]
     monkeypatch.chdir(root)  # their scenario path is relative to the repository's root
-    for name in ("paper", "quick"):
-        mine = load_study(root / "benchmarks" / "studies" / f"{name}_first_releases_contact.yaml")
+    for name, contact in (
+        ("paper", "first_releases"),
+        ("quick", "first_releases"),
+        ("paper", "reference"),
+    ):
+        mine = load_study(root / "benchmarks" / "studies" / f"{name}_{contact}_contact.yaml")
         shipped = load_study(name)
-        assert mine.simulator.scenario == "benchmarks/studies/first_releases_contact.yaml"
+        assert mine.simulator.scenario == f"benchmarks/studies/{contact}_contact.yaml"
         assert replace(mine, name=shipped.name, simulator=shipped.simulator) == shipped
         assert replace(mine.simulator, scenario=None) == shipped.simulator
     sc = load_scenario(root / "benchmarks" / "studies" / "first_releases_contact.yaml")
     assert (sc.contact.pipe.margin_m, sc.contact.fitting.margin_m) == (1e-4, 1e-4)
     assert sc.contact.pipe.resolution_hint_m == 1e-3 and sc.sim.time_step_s == 0.002
+    # the converged reference of benchmarks/bench_fidelity.py, as a scenario
+    from benchmarks import bench_fidelity as bf
+
+    ref = load_scenario(root / "benchmarks" / "studies" / "reference_contact.yaml")
+    hint = "contact.pipe.resolution_hint_m"
+    assert ref.contact.pipe.resolution_hint_m == bf.REFERENCE["scenario"][hint]
+    assert ref.sim.time_step_s == bf.REFERENCE["sim"]["time_step_s"]
+    assert ref.contact.pipe.margin_m == ref.contact.fitting.margin_m == 0.0
