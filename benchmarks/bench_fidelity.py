@@ -521,7 +521,7 @@ CONVERGENCE = {
 #: The reference: margin 0 at 0.5 ms with the 0.25 mm resolution hint, the smallest step and
 #: mesh that converge on today's set (0.5 ms against 0.25 ms at 0.25 mm, 0.25 mm against
 #: 0.125 mm at 1 ms and at 0.5 ms): docs/simulation.md, "At margin 0: convergence in the step
-#: and the mesh". 2.6x the default's CPU per episode.
+#: and the mesh". 2.9x the default's CPU per episode (``compare --timing-only``).
 CONVERGED_REFERENCE = "m0_05ms_res025"
 #: The simulator's default (margin 0 at 1 ms, the 0.5 mm hint), judged against the reference
 #: by issue 23's thresholds (``DEFAULT_THRESHOLDS``); ``converge`` checks it is the default.

@@ -1,12 +1,15 @@
 """The cheaper episode (default settings) against the full one: early success, skipped approach.
 
-tests/data/early_stop_pairs.csv holds the four failures of benchmarks/bench_fidelity.py's 1260
-pairs whose whole end face got farthest past the entry face (<= 0.055 mm; the early rule calls
-a success at 0.5 mm), two successes, and an episode whose first contact lies off the x_H-z_H
-section (the bore's sides), which a section-only start search skipped past; ``full_episode``
-is their outcome with the whole episode simulated. They were selected under the earlier
-perturbation rule, ``per_axis_mm`` (0.49 mm per axis), which is what displaces their pipes that
-far: their episodes are run with it (``PAIR_RULE``), with today's contact.
+tests/data/early_stop_pairs.csv holds, for each of two selections, the four failures of
+benchmarks/bench_fidelity.py's 1260 pairs whose whole end face got farthest past the entry face
+(the early rule calls a success at 0.5 mm): those of the first set under the earlier
+perturbation rule, ``per_axis_mm`` (0.49 mm per axis; <= 0.055 mm with the 0.1 mm margins of
+then), with two successes and an episode whose first contact lies off the x_H-z_H section (the
+bore's sides), which a section-only start search skipped past; and those of today's set at
+today's defaults (``per_axis_sigma``; 0.154, 0.032, 0.025, 0.025 mm: `python -m
+benchmarks.bench_fidelity early-check`). ``rule`` is the perturbation rule a pair's episodes
+are run with, with today's contact; ``full_episode`` is their outcome with the whole episode
+simulated.
 """
 
 import csv
@@ -20,14 +23,14 @@ from pih_drake.params import ActionParams
 pytestmark = pytest.mark.drake
 
 PAIRS = list(csv.DictReader((Path(__file__).parent / "data" / "early_stop_pairs.csv").open()))
-#: The perturbation rule the pairs were selected under.
-PAIR_RULE = "per_axis_mm"
 
 
-def _pert(seed: int):
+def _pert(seed: int, rule: str):
+    """The grasp perturbation of ``seed`` under the perturbation rule the pair was selected
+    with."""
     from pih_drake.sim.perturbation import SIGMA_MM, sample_perturbation, truncation_mm
 
-    return sample_perturbation(seed, SIGMA_MM, truncation_mm(PAIR_RULE, SIGMA_MM))
+    return sample_perturbation(seed, SIGMA_MM, truncation_mm(rule, SIGMA_MM))
 
 
 @pytest.fixture(scope="module")
@@ -40,12 +43,15 @@ def runners():
     return EpisodeRunner(settings=fast), EpisodeRunner(settings=full)
 
 
-@pytest.mark.parametrize("row", PAIRS, ids=[f"{r['full_episode']}-{r['seed']}" for r in PAIRS])
+@pytest.mark.parametrize(
+    "row", PAIRS, ids=[f"{r['full_episode']}-{r['seed']}-{r['rule']}" for r in PAIRS]
+)
 def test_early_stop_never_calls_a_failing_episode_a_success(runners, row):
     fast, full = runners
     p = ActionParams(*(float(row[k]) for k in ("x_mm", "theta_deg", "phi_deg", "y_mm")))
     seed = int(row["seed"])
-    a, b = fast.run(p, seed, perturbation=_pert(seed)), full.run(p, seed, perturbation=_pert(seed))
+    pert = _pert(seed, row["rule"])
+    a, b = fast.run(p, seed, perturbation=pert), full.run(p, seed, perturbation=pert)
     assert b.reason == row["full_episode"]
     assert a.success == b.success and a.reason == b.reason
     # the skipped approach ended before the whole episode's first contact, without a restart
