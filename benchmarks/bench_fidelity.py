@@ -3,8 +3,8 @@
 A fixed, committed set of (parameters, seed) pairs, drawn the way a study draws them, is run
 with a candidate configuration and compared, pair by pair, with the stored outcomes of the
 reference configuration (``REFERENCE``: both hydroelastic margins 0, the 0.5 ms step, the
-0.25 mm resolution hint, the paper's perturbation: the smallest step and mesh that converge,
-``converge`` shows it). The simulator's default (``DEFAULT``: margin 0, 1 ms, 0.5 mm; the
+0.25 mm resolution hint, the paper's perturbation: the coarsest step and mesh whose halving
+no longer changes the answers, ``converge`` shows it). The simulator's default (``DEFAULT``: margin 0, 1 ms, 0.5 mm; the
 command checks that it is the defaults) is judged against it by issue 23's thresholds
 (``DEFAULT_THRESHOLDS``). The wall-time ratio is measured in the same run, on a stratified
 sample of the set that is simulated with the reference, the default, the first releases'
@@ -253,6 +253,13 @@ def is_the_default(conf: dict) -> bool:
 
 def conf_hash(conf: dict) -> str:
     return hashlib.sha256(json.dumps(conf, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def logged_name(name: str, code: str | None = None) -> str:
+    """The converge log's name for the episodes of ``CONVERGENCE[name]`` run by this code
+    (``code``: a ``code_hash()`` already computed)."""
+    tag = code_hash() if code is None else code
+    return f"{name}-{conf_hash(dict(CONVERGENCE[name], code=tag))}"
 
 
 def code_hash() -> str:
@@ -518,8 +525,8 @@ CONVERGENCE = {
     # a cheaper candidate: a margin of one step of travel at 2 ms (0.02 mm)
     "m002_2ms_res05": contact_config(0.002, 0.0005, margin_m=2e-5),
 }
-#: The reference: margin 0 at 0.5 ms with the 0.25 mm resolution hint, the smallest step and
-#: mesh that converge on today's set (0.5 ms against 0.25 ms at 0.25 mm, 0.25 mm against
+#: The reference: margin 0 at 0.5 ms with the 0.25 mm resolution hint, the coarsest step and
+#: mesh whose halving no longer changes the answers on today's set (0.5 ms against 0.25 ms at 0.25 mm, 0.25 mm against
 #: 0.125 mm at 1 ms and at 0.5 ms): docs/simulation.md, "At margin 0: convergence in the step
 #: and the mesh". 2.9x the default's CPU per episode (``compare --timing-only``).
 CONVERGED_REFERENCE = "m0_05ms_res025"
@@ -534,8 +541,6 @@ DEFAULT_THRESHOLDS = {"agreement": 0.985, "success_strata": 0.975, "abs_net_lost
 NEIGHBOURHOOD_POINTS = 9
 #: The configuration the costs are measured against (the first releases' default).
 COST_BASE = "m01_2ms"
-#: The row that judges the default (``default_verdict``).
-DEFAULT_ROW = "the default (1 ms, 0.5 mm) vs the reference (0.5 ms, 0.25 mm)"
 #: The rows printed: (label, reference config, candidate config).
 CONVERGENCE_ROWS = (
     ("step: 1 ms vs 0.5 ms, margin 0, 0.5 mm hint", "m0_05ms_res05", DEFAULT_CONFIG),
@@ -565,7 +570,12 @@ CONVERGENCE_ROWS = (
         CONVERGED_REFERENCE,
         "m0_05ms_res05",
     ),
-    (DEFAULT_ROW, CONVERGED_REFERENCE, DEFAULT_CONFIG),
+    (
+        "the default (1 ms, 0.5 mm) vs the reference (0.5 ms, 0.25 mm)",
+        CONVERGED_REFERENCE,
+        DEFAULT_CONFIG,
+    ),
+    ("the default vs the finest run (0.25 ms, 0.25 mm)", "m0_025ms_res025", DEFAULT_CONFIG),
     ("mesh: resolution hint 1 mm vs 0.5 mm (the default), 1 ms", DEFAULT_CONFIG, "m0_1ms"),
     (
         "candidate: 1 mm hint, mean-width radius, vs the default",
@@ -726,6 +736,7 @@ def default_verdict(ref: list[dict], cand: list[dict]) -> dict:
     pts = neighbourhood(ref, cand)
     th = DEFAULT_THRESHOLDS
     v = {
+        "n": t["n"],
         "agreement": t["agreement"],
         "success_strata": t["success_strata"]["agreement"],
         "net_lost": t["net_lost"],
@@ -748,7 +759,8 @@ def _tally_line(t: dict) -> str:
     lo, hi = t["agreement_ci"]
     return (
         f"{t['agree']}/{t['n']} = {t['agreement']:.3f} [{lo:.3f}, {hi:.3f}], "
-        f"lost {t['lost']}, gained {t['gained']} (net {t['net_lost']:+d}); success "
+        f"lost {t['lost']}, gained {t['gained']} (net {t['net_lost']:+d}); sign test p "
+        f"{sign_test_p(t['lost'], t['gained']):.3f}; success "
         f"{t['success_reference']} -> {t['success_candidate']}"
     )
 
@@ -777,9 +789,9 @@ def print_convergence(results: dict[str, list[dict]]) -> dict:
         print(f"  success strata {_tally_line(t['success_strata'])}")
         for s, ts in t["by_stratum"].items():
             print(f"    {s:9s} {_tally_line(ts)}")
-    ref_rows, cand_rows = (results.get(n, []) for n in (CONVERGED_REFERENCE, DEFAULT_CONFIG))
-    if compare_outcomes(ref_rows, cand_rows)["n"]:
-        out["default_verdict"] = v = default_verdict(ref_rows, cand_rows)
+    v = default_verdict(*(results.get(n, []) for n in (CONVERGED_REFERENCE, DEFAULT_CONFIG)))
+    if v["n"]:
+        out["default_verdict"] = v
         print(
             f"the default against the reference, issue 23's thresholds: agreement "
             f"{v['agreement']:.3f} (>= {DEFAULT_THRESHOLDS['agreement']}), success strata "
@@ -848,7 +860,7 @@ def convergence(
     changes leave those configs' episodes as they were.
     """
     tag = code_hash()
-    full = {n: f"{n}-{conf_hash(dict(CONVERGENCE[n], code=tag))}" for n in names}
+    full = {n: logged_name(n, tag) for n in names}
     log = RESULTS / "fidelity_converge.jsonl"
     print(f"convergence on {len(pairs)} pairs, log {log.name}: {full}")
     if report_only:
@@ -950,6 +962,9 @@ def main(argv: list[str] | None = None) -> int:
         if a.subset:
             pairs = stratified_subset(pairs, a.subset)
         print(f"the set: {a.set.name} ({len(pairs)} pairs)")
+        if a.set.resolve() != SET_CSV.resolve():
+            shared = {key(p) for p in pairs} & {key(p) for p in load_set()}
+            print(f"  {len(shared)} of its pairs are also in {SET_CSV.name}")
         summary = convergence(pairs, a.workers, a.configs, a.report_only, a.any_code)
         summary["set"] = a.set.name
         if a.json:
@@ -957,7 +972,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.command == "reference":
         # the converge log's own name for the reference: a converge run's episodes are reused
-        name = f"{CONVERGED_REFERENCE}-{conf_hash(dict(REFERENCE, code=code_hash()))}"
+        name = logged_name(CONVERGED_REFERENCE)
         rows = run_jobs(
             {name: REFERENCE},
             [(name, p) for p in pairs],

@@ -24,19 +24,19 @@ from benchmarks import bench_fidelity as bf
 
 def chosen_episodes(run_dir: Path) -> tuple[dict, list[dict]]:
     """The chosen set of a run and its logged re-sampling episodes as fidelity pairs."""
+    from pih_drake.sim.runner import load_sim_settings
+    from pih_drake.study.config import PerturbationConfig
     from pih_drake.study.rundir import RunDir
     from pih_drake.study.summary import summarize
 
     run, cfg = RunDir.open(run_dir)
     sim = cfg.simulator
+    # the config's side of "the defaults"; the re-run check in main is the episodes' side
     if (
         sim.backend != "drake"
         or sim.scenario is not None
-        or sim.resolved_force_limit_N != 150.0
-        or sim.perturbation.limit_mm != bf.PAPER_BOUND_MM
-        or not bf.is_the_default(
-            {"sim": {}, "scenario": {}, "perturbation_max_mm": sim.perturbation.limit_mm}
-        )
+        or sim.resolved_force_limit_N != load_sim_settings().force_limit_N
+        or sim.perturbation.resolved() != PerturbationConfig().resolved()
     ):
         raise SystemExit(f"{run_dir}: not a run of the simulator's defaults")
     s = summarize(run, cfg)
@@ -72,10 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         f"episodes succeeded in the run"
     )
     tag = bf.code_hash()
-    names = {
-        n: f"{n}-{bf.conf_hash(dict(bf.CONVERGENCE[n], code=tag))}"
-        for n in {bf.DEFAULT_CONFIG, a.config}
-    }
+    names = {n: bf.logged_name(n, tag) for n in {bf.DEFAULT_CONFIG, a.config}}
     jobs = [(names[bf.DEFAULT_CONFIG], p) for p in pairs[: a.check]]
     jobs += [(names[a.config], p) for p in pairs]
     log = bf.RESULTS / f"certificate_{a.run.resolve().name}.jsonl"
