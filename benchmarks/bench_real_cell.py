@@ -84,21 +84,20 @@ def point_seeds(first: tuple[int, ...], n: int) -> list[int]:
 
 def make_setup(name: str):
     """The (scenario, settings) of configuration ``name``."""
-    from pih_drake.cell.scenario import load_scenario, scenario_from_data
-    from pih_drake.sim.settings import load_sim_settings
+    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.sim.settings import fixed_model, load_sim_settings
 
-    settings = load_sim_settings()
+    # the defaults: the compliant grasp, every unknown drawn; the weld rows: the fixed model
+    scenario, settings = load_scenario(), load_sim_settings()
+    weld, nominal = fixed_model(scenario, settings)
     if name == "weld":
-        return load_scenario(), settings
+        return weld, nominal
     if name == "weld_tcp":  # the robot's own stop alone, at the contact stop's limit
         limit = settings.force_limit_N
-        return load_scenario(), dataclasses.replace(
-            settings, force_limit_N=1e6, tcp_force_limit_N=limit
-        )
-    scenario = scenario_from_data({"gripper": {"grasp": {}}})
+        return weld, dataclasses.replace(nominal, force_limit_N=1e6, tcp_force_limit_N=limit)
     ranges = settings.uncertainty
     if name == "compliant":
-        return scenario, settings
+        return scenario, nominal
     if name == "drawn":
         return scenario, dataclasses.replace(
             settings, uncertainty=dataclasses.replace(ranges, mode="drawn")

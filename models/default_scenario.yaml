@@ -37,7 +37,7 @@ gripper:
   # null: the pipe is welded to the gripper (the grasp offset joints locked). A mapping
   # ({} = the guessed defaults of pih_drake.cell.scenario.GraspConfig) holds it by friction
   # on PD-driven axial and pivot joints (docs/cell.md, "The compliant grasp").
-  grasp: null
+  grasp: {}
 contact:
   model: hydroelastic_with_fallback
   # SAP-family solver with the lagged (Hunt-Crossley) approximation: with a margin, plain

@@ -37,7 +37,7 @@ tcp_force_filter_s: 0.008 # first-order low-pass: a guess (one CB3 control perio
 # The model's unknowns, drawn per episode when mode is drawn (pih_drake.sim.uncertainty;
 # docs/cell.md, "The model's unknowns" gives each range's source). nominal: the fixed model.
 uncertainty:
-  mode: nominal
+  mode: drawn
   mu: [0.19, 0.51]                 # brass on steel, greasy 0.19 to clean and dry 0.51
   grasp_stiffness_scale: [0.5, 2.0]  # a guess (unmeasured pads)
   grasp_slip_scale: [0.5, 1.5]       # a guess (grip force setting x pad friction)

@@ -53,14 +53,42 @@ def test_missing_file(tmp_path):
         load_scenario(tmp_path / "nope.yaml")
 
 
-def test_default_grasp_is_the_weld_and_an_empty_mapping_the_compliant_defaults():
-    from pih_drake.cell.scenario import GRIP_FORCE_RANGE_N, scenario_from_data
+def test_default_grasp_is_compliant_and_weld_or_null_the_weld():
+    from pih_drake.cell.scenario import (
+        GRIP_FORCE_RANGE_N,
+        GraspConfig,
+        scenario_from_data,
+        study_scenario,
+        welded,
+    )
 
-    assert load_scenario().gripper.grasp is None
+    default = load_scenario()
+    assert default.gripper.grasp == GraspConfig()  # the compliant grasp's defaults
+    # a null keeps the default mapping, as for every mapping; the weld has its word
+    assert scenario_from_data({"gripper": {"grasp": None}}).gripper.grasp == GraspConfig()
+    assert scenario_from_data({"gripper": {"grasp": "weld"}}).gripper.grasp is None
+    with pytest.raises(ConfigError, match=r"gripper.grasp must be a mapping .* or weld"):
+        scenario_from_data({"gripper": {"grasp": "welded"}})
+    assert welded(default).gripper.grasp is None
+    assert welded(default).pipe == default.pipe and welded(default).poses == default.poses
+    assert study_scenario(None, "weld") == welded(default)
+    assert study_scenario(None, "scenario") == default
+
     g = scenario_from_data({"gripper": {"grasp": {}}}).gripper.grasp
     assert GRIP_FORCE_RANGE_N[0] <= g.grip_force_N <= GRIP_FORCE_RANGE_N[1]
     assert g.axial_slip_N == pytest.approx(2 * g.pad_mu * g.grip_force_N)
     assert g.pivot_slip_N_m == pytest.approx(g.pad_mu * g.grip_force_N * g.pad_contact_length_m / 2)
+
+
+def test_a_scenario_written_out_loads_back_to_itself_weld_or_compliant(tmp_path):
+    import yaml
+
+    from pih_drake.cell.scenario import scenario_data, welded
+
+    for sc in (load_scenario(), welded(load_scenario())):
+        path = tmp_path / "cell.yaml"
+        path.write_text(yaml.safe_dump(scenario_data(sc)))
+        assert load_scenario(path) == sc
 
 
 def test_grip_force_outside_the_2f85_range_is_a_one_line_error_naming_the_field(tmp_path):

@@ -41,9 +41,10 @@ def only(**ranges) -> UncertaintyConfig:
     return UncertaintyConfig(mode="drawn", **{n: ranges.get(n) for n in UNKNOWNS})
 
 
-def test_nominal_draws_nothing_whatever_the_ranges():
-    config = load_sim_settings().uncertainty
-    assert config.mode == "nominal"  # the default cell this session
+def test_the_default_draws_and_nominal_draws_nothing_whatever_the_ranges():
+    default = load_sim_settings().uncertainty
+    assert default.mode == "drawn" and not draw_unknowns(default, 0).is_nominal
+    config = dataclasses.replace(default, mode="nominal")
     for seed in (0, 1, 2**31):
         d = draw_unknowns(config, seed)
         assert d == ModelDraw() and d.is_nominal and d.as_dict() == {}

@@ -319,7 +319,12 @@ def test_the_benchmark_studies_differ_from_the_shipped_ones_in_contact_alone(mon
         shipped = load_study(name)
         assert mine.simulator.scenario == f"benchmarks/studies/{contact}_contact.yaml"
         assert replace(mine, name=shipped.name, simulator=shipped.simulator) == shipped
-        assert replace(mine.simulator, scenario=None) == shipped.simulator
+        # and the fixed model of their day: the weld, nothing drawn
+        assert (mine.simulator.grasp, mine.simulator.uncertainty.mode) == ("weld", "nominal")
+        fixed = replace(shipped.simulator.uncertainty, mode="nominal")
+        assert replace(mine.simulator, scenario=None, grasp="scenario") == replace(
+            shipped.simulator, uncertainty=fixed
+        )
     sc = load_scenario(root / "benchmarks" / "studies" / "first_releases_contact.yaml")
     assert (sc.contact.pipe.margin_m, sc.contact.fitting.margin_m) == (1e-4, 1e-4)
     assert sc.contact.pipe.resolution_hint_m == 1e-3 and sc.sim.time_step_s == 0.002

@@ -13,12 +13,28 @@ from tests.study_runs import SMALL_STUDY, learn_run
 
 
 def test_a_study_states_what_differs_and_gets_every_range_of_the_sim_settings():
-    cfg = load_study("paper", {"simulator.uncertainty.mode": "drawn"})
+    cfg = load_study("paper", {"simulator.uncertainty.mode": "nominal"})
     unc = cfg.simulator.uncertainty
-    assert unc.mode == "drawn"
+    assert unc.mode == "nominal"
     assert unc.mu == load_sim_settings().uncertainty.mu == (0.19, 0.51)
     assert SimSpec.from_config(cfg.simulator).uncertainty == unc
-    assert load_study("paper").simulator.uncertainty is None  # the sim settings': nominal
+    # no field: the sim settings' own, every unknown drawn, stored whole
+    assert load_study("paper").simulator.uncertainty == load_sim_settings().uncertainty
+    assert load_study("paper").simulator.uncertainty.mode == "drawn"
+
+
+def test_the_fixed_model_is_one_line_each_and_a_run_before_the_fields_reads_as_it():
+    from pih_drake.study.rundir import legacy_defaults
+
+    fixed = load_study("paper", {"simulator.grasp": "weld", "simulator.uncertainty.mode": "nominal"})
+    assert (fixed.simulator.grasp, fixed.simulator.uncertainty.ranges()) == ("weld", {})
+    assert load_study("paper").simulator.grasp == "scenario"
+    # the stored configs of runs before the real-cell defaults name neither field
+    old = legacy_defaults({"simulator": {"backend": "drake", "scenario": None}})["simulator"]
+    assert (old["grasp"], old["uncertainty"]) == ("weld", {"mode": "nominal"})
+    mine = legacy_defaults({"simulator": {"scenario": "mine.yaml", "uncertainty": None}})
+    assert mine["simulator"]["grasp"] == "scenario"  # a scenario file keeps its own grasp
+    assert mine["simulator"]["uncertainty"] == {"mode": "nominal"}
 
 
 @pytest.mark.parametrize(
@@ -46,21 +62,30 @@ def test_a_run_with_drawn_unknowns_stores_them_and_status_and_report_list_the_ra
     assert stored["grasp_tilt_deg"] == [-0.5, 0.5]  # the rest from models/default_sim.yaml
     _, cfg = RunDir.open(run)
     assert cfg.simulator.uncertainty.mu == (0.2, 0.4)
-    capsys.readouterr()
-    assert main(["status", str(run)]) == 0
-    out = capsys.readouterr().out
-    assert "unknowns: drawn per episode, uniform: mu 0.2 to 0.4, grasp_stiffness_scale" in out
-    assert (
-        "- Unknowns: drawn per episode, uniform: mu 0.2 to 0.4" in (run / "report.md").read_text()
+    # the lines of status and report (a Drake run's; this one ran the surrogate)
+    from dataclasses import replace
+
+    from pih_drake.study import report, status
+
+    drake = replace(cfg, simulator=replace(cfg.simulator, backend="drake"))
+    (grasp, line) = status._unknowns_lines(drake)
+    assert grasp == "grasp: compliant, by friction in the pads (the default cell's gripper.grasp)"
+    assert line.startswith("unknowns: drawn per episode, uniform: mu 0.2 to 0.4, grasp_stiff")
+    assert report._unknowns_lines(drake)[1].startswith("- Unknowns: drawn per episode, uniform:")
+    weld = replace(drake, simulator=replace(drake.simulator, grasp="weld"))
+    assert report._unknowns_lines(weld)[0] == (
+        "- Grasp: welded to the gripper (simulator.grasp: weld)."
     )
 
 
-def test_a_run_without_the_field_lists_no_unknowns(tmp_path, capsys):
+def test_a_surrogate_run_lists_no_grasp_and_no_unknowns(tmp_path, capsys):
     run = learn_run(tmp_path, iterations=20)
     capsys.readouterr()
     assert main(["status", str(run)]) == 0
-    assert "unknowns" not in capsys.readouterr().out
-    assert "Unknowns" not in (run / "report.md").read_text()
+    out = capsys.readouterr().out
+    assert "unknowns" not in out and "grasp:" not in out
+    report = (run / "report.md").read_text()
+    assert "Unknowns" not in report and "Grasp" not in report
 
 
 @pytest.mark.drake

@@ -5,6 +5,8 @@
 #   python -m pih_drake.study learn --config benchmarks/studies/paper_first_releases_contact.yaml
 name: paper-first-releases-contact
 simulator:
+  grasp: weld                 # the fixed model these runs had: the weld, nothing drawn
+  uncertainty: {mode: nominal}
   episode_timeout_s: 120
   scenario: benchmarks/studies/first_releases_contact.yaml
 execution:

@@ -16,6 +16,8 @@ learn:
   stop: {floor: 200, every: 50}
 execution: {workers: 2}
 simulator:
+  grasp: weld                 # the fixed model these runs had: the weld, nothing drawn
+  uncertainty: {mode: nominal}
   episode_timeout_s: 60
   scenario: benchmarks/studies/first_releases_contact.yaml
 resample: {candidates: 5, target: 0.95, max_per_candidate: 100, batch: 10}

@@ -18,7 +18,7 @@ Frames:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -28,11 +28,12 @@ from pih_drake.config import (
     ConfigError,
     between,
     from_dict,
-    load_over_defaults,
     load_yaml,
     merge,
     nonnegative,
     positive,
+    short_repr,
+    to_dict,
 )
 from pih_drake.resources import MODELS_DIR
 
@@ -192,9 +193,10 @@ class GraspConfig:
 class GripperConfig:
     """Robotiq 2F-85 finger opening (distance between the pads; stroke 0..0.085 m).
 
-    ``grasp_width_m: null`` means the pipe's diameter. ``grasp: null`` welds the pipe to
-    the gripper (two locked offset joints); a mapping (``{}``: the defaults of
-    :class:`GraspConfig`) holds it compliantly.
+    ``grasp_width_m: null`` means the pipe's diameter. ``grasp`` (None here) welds the pipe
+    to the gripper (two locked offset joints); a scenario file says ``grasp: weld``, since
+    its nulls keep the default cell's mappings. A mapping (``{}``: the defaults of
+    :class:`GraspConfig`, the default cell's) holds it compliantly.
     """
 
     grasp_width_m: Annotated[float | None, between(0.0, 0.085, null=True)]
@@ -387,7 +389,47 @@ def scenario_from_data(data: dict | None, where: str = "") -> Scenario:
     Raises:
         ConfigError: one line naming the offending field.
     """
-    return from_dict(Scenario, merge(load_yaml(DEFAULT_SCENARIO), data), where)
+    return from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)), where)
+
+
+#: ``gripper.grasp``'s word for the weld: a null keeps the default cell's mapping (the
+#: compliant grasp), as a null does for every mapping of a scenario file.
+WELD = "weld"
+
+
+def _weld_word(data: dict) -> dict:
+    """Merged scenario data with ``gripper.grasp: weld`` as the dataclass's None."""
+    gripper = data.get("gripper") if isinstance(data, dict) else None
+    grasp = gripper.get("grasp") if isinstance(gripper, dict) else None
+    if isinstance(grasp, str):
+        if grasp != WELD:
+            raise ConfigError(
+                f"gripper.grasp must be a mapping (the compliant grasp; {{}}: its defaults) or"
+                f" {WELD} (the pipe welded to the gripper), got {short_repr(grasp)}"
+            )
+        return {**data, "gripper": {**gripper, "grasp": None}}
+    return data
+
+
+def scenario_data(scenario: Scenario) -> dict:
+    """``scenario`` as the mapping of a scenario file that loads back to it (the weld as
+    ``grasp: weld``)."""
+    data = to_dict(scenario)
+    if scenario.gripper.grasp is None:
+        data["gripper"]["grasp"] = WELD
+    return data
+
+
+def welded(scenario: Scenario) -> Scenario:
+    """``scenario`` with the pipe welded to the gripper (``gripper.grasp: weld``)."""
+    return replace(scenario, gripper=replace(scenario.gripper, grasp=None))
+
+
+def study_scenario(path: str | Path | None, grasp: str = "scenario") -> Scenario:
+    """The cell a study simulates: the scenario file over the default cell, welded when the
+    study's ``simulator.grasp`` is ``weld`` (``scenario``: the file's own grasp)."""
+    sc = load_scenario(path)
+    return welded(sc) if grasp == "weld" else sc
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
@@ -400,7 +442,12 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     Raises:
         ConfigError: one line naming the file and the offending field.
     """
-    sc = load_over_defaults(Scenario, DEFAULT_SCENARIO, path)
+    p = Path(path if path is not None else DEFAULT_SCENARIO)
+    data = load_yaml(p) if path is not None else None
+    try:
+        sc = from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)))
+    except ConfigError as e:
+        raise ConfigError(f"{p.name}: {e}") from None
     if path is not None:
         from pih_drake.cell.hole_pose import scenario_hole_problem
 

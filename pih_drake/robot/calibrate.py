@@ -51,8 +51,8 @@ from pih_drake.cell.kinematics import (
     pose_from_vector,
     pose_vector,
 )
-from pih_drake.cell.scenario import Pose, Scenario, load_scenario
-from pih_drake.config import ConfigError, to_dict
+from pih_drake.cell.scenario import Pose, Scenario, load_scenario, scenario_data
+from pih_drake.config import ConfigError
 from pih_drake.files import atomic_write_text
 from pih_drake.params import ParameterGrid
 from pih_drake.trajectory.movements import joint_path, plan_insertion
@@ -220,7 +220,7 @@ def scenario_yaml(scenario: Scenario, hole_text: str) -> str:
         f" {hole_text.strip()}\n"
         "# poses.X_WH = poses.X_WB * X_BH; everything else is the base scenario's.\n"
     )
-    return head + yaml.safe_dump(to_dict(scenario), sort_keys=False)
+    return head + yaml.safe_dump(scenario_data(scenario), sort_keys=False)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -113,3 +113,22 @@ def load_sim_settings(path: str | Path | None = None) -> SimSettings:
         ConfigError: one line naming the file and the offending field.
     """
     return load_over_defaults(SimSettings, DEFAULT_SIM, path)
+
+
+def fixed_model(scenario, settings: SimSettings):
+    """The fixed model of every run before the real-cell defaults: the pipe welded to the
+    gripper and nothing drawn (``gripper.grasp: null``, ``uncertainty.mode: nominal``).
+
+    Args:
+        scenario: a ``pih_drake.cell.scenario.Scenario``.
+        settings: the sim settings to keep but for their unknowns.
+
+    Returns:
+        ``(scenario, settings)`` with the weld and ``mode: nominal``.
+    """
+    from dataclasses import replace
+
+    from pih_drake.cell.scenario import welded
+
+    return welded(scenario), replace(settings, uncertainty=replace(settings.uncertainty, mode="nominal"))
+

@@ -503,18 +503,25 @@ def resolve(cfg: StudyConfig) -> StudyConfig:
 def config_from_data(data: dict, where: str = "config") -> StudyConfig:
     """Type and validate an already-parsed config (the resolved config of a run dir)."""
     try:
-        cfg = tie_stop(from_dict(StudyConfig, _unknowns_over_defaults(data)))
+        cfg = tie_stop(from_dict(StudyConfig, unknowns_over_defaults(data)))
         validate(cfg)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
     return cfg
 
 
-def _unknowns_over_defaults(data: dict) -> dict:
+def unknowns_over_defaults(data: dict) -> dict:
     """``data`` with a ``simulator.uncertainty`` mapping laid over the sim settings' (a study
-    states what differs, ``{mode: drawn}``; the resolved config holds every range)."""
+    states what differs, ``{mode: nominal}``; null or absent: the sim settings' own). The
+    resolved config holds every range."""
     sim = data.get("simulator") if isinstance(data, dict) else None
-    unc = sim.get("uncertainty") if isinstance(sim, dict) else None
+    if sim is None and isinstance(data, dict):
+        sim = {}
+    if not isinstance(sim, dict):
+        return data
+    unc = sim.get("uncertainty")
+    if unc is None:
+        unc = {}  # null: the sim settings' own, stored whole
     if not isinstance(unc, dict):
         return data
     base = json.loads(json.dumps(to_dict(load_sim_settings().uncertainty)))
@@ -563,6 +570,7 @@ __all__ = [
     "apply_overrides",
     "check_writable_folder",
     "config_from_data",
+    "unknowns_over_defaults",
     "load_study",
     "resolve",
     "validate",

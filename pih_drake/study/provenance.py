@@ -8,7 +8,8 @@ Recorded when a run directory is created (``RunDir.create``):
   (``null`` without Drake) and the Python version. Every session of the run records its own
   ``code`` too, so a run resumed under other code says so.
 - ``scenario`` and ``sim_settings``: the cell scenario as resolved for the study (the default
-  cell with the study's scenario file laid over it) and the simulator settings the Drake
+  cell with the study's scenario file laid over it, welded under `simulator.grasp: weld`)
+  and the simulator settings the Drake
   episodes use, stored whole as plain data, each with the sha256 of its canonical JSON
   (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a glance. With the
   surrogate backend they are the physics of the run's replays only.
@@ -99,11 +100,12 @@ def sha256_of(data) -> str:
 
 def run_provenance(cfg) -> dict:
     """run.json's ``provenance`` of a new run of the study config ``cfg`` (plain JSON data)."""
-    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.cell.scenario import study_scenario
     from pih_drake.config import to_dict
     from pih_drake.sim import load_sim_settings
 
-    scenario = json.loads(json.dumps(to_dict(load_scenario(cfg.simulator.scenario))))
+    sim = cfg.simulator
+    scenario = json.loads(json.dumps(to_dict(study_scenario(sim.scenario, sim.grasp))))
     settings = json.loads(json.dumps(to_dict(load_sim_settings())))
     return {
         "code": code_provenance(),

@@ -215,9 +215,11 @@ def force_limit_line(cfg: StudyConfig) -> str:
 
 
 def _unknowns_lines(cfg: StudyConfig) -> list[str]:
-    """The model's unknowns, when the run set them (none for runs before the field)."""
-    text = cfg.simulator.describe_unknowns()
-    return [] if text is None else [f"- Unknowns: {md_text(text)}."]
+    """The grasp and the model's unknowns (the Drake backend; a run before the fields: the
+    weld, nominal)."""
+    grasp, text = cfg.simulator.describe_grasp(), cfg.simulator.describe_unknowns()
+    lines = [] if grasp is None else [f"- Grasp: {md_text(grasp)}."]
+    return lines + ([] if text is None else [f"- Unknowns: {md_text(text)}."])
 
 
 def peak_force_stats(rows: list[dict]) -> dict[int, tuple[float, float]]:

@@ -43,7 +43,13 @@ from pih_drake.files import (
     remove_dead_temporaries,
 )
 from pih_drake.learning.learner import learner_from_state, state_from_file, state_of, state_to_bytes
-from pih_drake.study.config import StudyConfig, check_writable_folder, config_from_data, dump
+from pih_drake.study.config import (
+    StudyConfig,
+    check_writable_folder,
+    config_from_data,
+    dump,
+    unknowns_over_defaults,
+)
 from pih_drake.study.rows import RowRules
 from pih_drake.study.run_meta import TIME_FORMAT, log_stages, logs_of_other_kinds, read_meta
 from pih_drake.study.samplelog import RunDirError, SampleLog, _json_safe
@@ -80,7 +86,8 @@ def legacy_defaults(data: dict) -> dict:
     (or null) for it: it learned with the paper's fixed bandwidth, re-sampled the paper's
     fixed way (or, if sequential, raced every candidate from the first round in rounds of
     20), learned its whole ``iterations`` and drew its perturbation with rule
-    ``per_axis_mm``. Filling these in keeps an old run what it was, whatever today's
+    ``per_axis_mm``; it drew nothing (``uncertainty: {mode: nominal}``) and, on the default
+    cell, simulated the welded grasp (``simulator.grasp: weld``). Filling these in keeps an old run what it was, whatever today's
     defaults are. Changes ``data`` in place and returns it.
     """
     if isinstance(data.get("learner"), dict):
@@ -96,12 +103,18 @@ def legacy_defaults(data: dict) -> dict:
     pert = sim.get("perturbation") if isinstance(sim, dict) else None
     if isinstance(pert, dict) and pert.get("rule") is None:
         pert["rule"] = "per_axis_mm"  # the only rule before the field (then null) existed
+    if isinstance(sim, dict):
+        # before the real-cell defaults the default cell was welded and nothing was drawn
+        # (null: the sim settings', nominal then); a scenario file keeps its own grasp
+        sim.setdefault("grasp", "weld" if sim.get("scenario") is None else "scenario")
+        if sim.get("uncertainty") is None:
+            sim["uncertainty"] = {"mode": "nominal"}
     return data
 
 
 def _as_read(identity: dict) -> dict:
     """A stored identity as the run's config is read now (:func:`legacy_defaults`)."""
-    data = legacy_defaults(json.loads(json.dumps(identity)))
+    data = unknowns_over_defaults(legacy_defaults(json.loads(json.dumps(identity))))
     return {k: v for k, v in data.items() if k not in MUTABLE_FIELDS}
 
 

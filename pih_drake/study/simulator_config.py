@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Annotated, Literal
 
 from pih_drake.config import ConfigError, between
@@ -120,7 +121,15 @@ class BackendConfig:
         uncertainty: the model's unknowns drawn per episode (drake;
             ``pih_drake.sim.uncertainty``): a mapping laid over models/default_sim.yaml's
             ``uncertainty``, e.g. ``{mode: drawn}``; the run stores the whole of it. null: the
-            sim settings' (``nominal``, the fixed model), as every run before this field.
+            sim settings' (``drawn``, every range of models/default_sim.yaml); a run's stored
+            config holds the whole mapping. ``{mode: nominal}``: the fixed model, nothing
+            drawn. A run's stored config without it ran nominal and is read so
+            (``pih_drake.study.rundir.legacy_defaults``).
+        grasp: ``scenario`` (the scenario's ``gripper.grasp``; the default cell's is the
+            compliant grasp, docs/cell.md) or ``weld`` (the pipe welded to the gripper,
+            whatever the scenario says). ``grasp: weld`` with ``uncertainty: {mode:
+            nominal}`` is the fixed model of every run before the real-cell defaults; a run's
+            stored config without the field ran welded and is read so.
     """
 
     backend: Literal["drake", "surrogate"] = "drake"
@@ -131,10 +140,22 @@ class BackendConfig:
     max_retries: Annotated[int, between(0, 10)] = 2
     episode_timeout_s: Annotated[float | None, between(0, lo_open=True, null=True)] = None
     uncertainty: UncertaintyConfig | None = None
+    grasp: Literal["scenario", "weld"] = "scenario"
+
+    def describe_grasp(self) -> str | None:
+        """One phrase for reports: how the pipe is held (None: the surrogate backend)."""
+        if self.backend != "drake":
+            return None
+        if self.grasp == "weld":
+            return "welded to the gripper (simulator.grasp: weld)"
+        if self.scenario is None:
+            return "compliant, by friction in the pads (the default cell's gripper.grasp)"
+        return f"as {Path(self.scenario).name} says (its gripper.grasp; null: welded)"
 
     def describe_unknowns(self) -> str | None:
-        """One phrase for reports: the unknowns' ranges when drawn; None when not set."""
-        if self.uncertainty is None:
+        """One phrase for reports: the unknowns' ranges when drawn; None when not set or the
+        surrogate backend (which has no such model)."""
+        if self.uncertainty is None or self.backend != "drake":
             return None
         ranges = self.uncertainty.ranges()
         if not ranges:

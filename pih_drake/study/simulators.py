@@ -46,6 +46,8 @@ class SimSpec:
         cost_s: busy CPU time added per episode (surrogate only; emulates a real simulator).
         force_limit_N: the protective stop's limit (drake; ``None``: the sim settings').
         uncertainty: the model's unknowns (drake; ``None``: the sim settings').
+        grasp: ``scenario`` (the scenario's grasp) or ``weld`` (drake;
+            ``BackendConfig.grasp``).
     """
 
     backend: Literal["drake", "surrogate"]
@@ -55,6 +57,7 @@ class SimSpec:
     cost_s: float = 0.0
     force_limit_N: float | None = None
     uncertainty: Any = None  # an UncertaintyConfig (pih_drake.sim.uncertainty)
+    grasp: Literal["scenario", "weld"] = "scenario"
 
     @classmethod
     def from_config(cls, sim) -> SimSpec:
@@ -66,6 +69,7 @@ class SimSpec:
             cost_s=sim.surrogate.cost_s,
             force_limit_N=sim.force_limit_N,
             uncertainty=sim.uncertainty,
+            grasp=sim.grasp,
         )
 
 
@@ -171,7 +175,7 @@ class DrakeBackend:
     def __init__(self, spec: SimSpec):
         from dataclasses import replace
 
-        from pih_drake.cell.scenario import load_scenario
+        from pih_drake.cell.scenario import study_scenario
         from pih_drake.sim.decisive import DecisiveRunner  # lazily: only workers load pydrake
         from pih_drake.sim.settings import load_sim_settings
 
@@ -181,8 +185,9 @@ class DrakeBackend:
             settings = replace(settings, force_limit_N=spec.force_limit_N)
         if spec.uncertainty is not None:
             settings = replace(settings, uncertainty=spec.uncertainty)
+        scenario = study_scenario(spec.scenario, spec.grasp)
         # decisive episodes run again at the reference's physics (settings.decisive)
-        self.runner = DecisiveRunner(load_scenario(spec.scenario), settings)
+        self.runner = DecisiveRunner(scenario, settings)
 
     def run(self, params: ActionParams, seed: int, record: str | None = None) -> dict:
         from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation

@@ -21,8 +21,9 @@ def _pct(p: float) -> str:
 
 
 def _unknowns_lines(cfg: StudyConfig) -> list[str]:
-    text = cfg.simulator.describe_unknowns()
-    return [] if text is None else [f"unknowns: {text}"]
+    grasp, text = cfg.simulator.describe_grasp(), cfg.simulator.describe_unknowns()
+    lines = [] if grasp is None else [f"grasp: {grasp}"]
+    return lines + ([] if text is None else [f"unknowns: {text}"])
 
 
 def status_lines(run: RunDir, cfg: StudyConfig) -> list[str]:
