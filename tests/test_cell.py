@@ -33,7 +33,7 @@ from pih_drake.cell.models import (
     part_model_texts,
     pipe_collision_radius,
 )
-from pih_drake.cell.scenario import MODELS_DIR, load_scenario
+from pih_drake.cell.scenario import MODELS_DIR, load_scenario, welded
 from pih_drake.config import ConfigError
 
 pytestmark = pytest.mark.drake
@@ -43,7 +43,8 @@ G = 9.81
 
 @pytest.fixture(scope="module")
 def cell():
-    return build_cell()
+    """The welded cell (the grasp offsets locked)."""
+    return build_cell(welded(load_scenario()))
 
 
 @pytest.fixture()
@@ -265,10 +266,8 @@ def test_grasp_offset_stays_locked_during_simulation(cell, ctx):
 
 @pytest.fixture(scope="module")
 def compliant():
-    """A cell with the compliant grasp's defaults (a second plant in this process)."""
-    from pih_drake.cell.scenario import scenario_from_data
-
-    return build_cell(scenario_from_data({"gripper": {"grasp": {}}}))
+    """The default cell: the compliant grasp's defaults (a second plant in this process)."""
+    return build_cell()
 
 
 def _push_pipe(cell, pc, F_P):

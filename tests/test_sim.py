@@ -13,6 +13,7 @@ from pih_drake.params import ActionParams
 from pih_drake.sim.outcome import DECIDERS
 from pih_drake.sim.perturbation import GraspPerturbation, sample_perturbation
 from pih_drake.sim.runner import REASONS, EpisodeRunner, load_sim_settings
+from tests.fixed_model import fixed_runner
 
 pytestmark = pytest.mark.drake
 
@@ -21,7 +22,8 @@ STRAIGHT = ActionParams(x_mm=0.0, theta_deg=0.0, phi_deg=0.0)
 
 @pytest.fixture(scope="module")
 def runner():
-    return EpisodeRunner()
+    """The fixed model (the weld, nothing drawn): these episodes test the cell's geometry."""
+    return fixed_runner()
 
 
 def test_unperturbed_centred_straight_insertion_succeeds(runner):

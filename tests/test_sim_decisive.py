@@ -17,6 +17,7 @@ from pih_drake.sim.decisive import (
 )
 from pih_drake.sim.outcome import EpisodeResult
 from pih_drake.sim.settings import load_sim_settings
+from tests.fixed_model import fixed_setup
 
 RULE = DecisiveRule(band_share=0.1, time_step_s=0.0005, resolution_hint_m=0.00025)
 P = ActionParams(-1.176470588235294, 28.636363636363633, 0.0, 10.0)
@@ -76,8 +77,7 @@ def test_the_default_settings_run_decisive_episodes_again_and_a_bad_band_names_t
 def test_a_wedged_episode_runs_again_at_the_reference_and_the_log_keeps_both():
     from pih_drake.sim.decisive import DecisiveRunner
 
-    settings = dataclasses.replace(load_sim_settings(), decisive=RULE)
-    runner = DecisiveRunner(load_scenario(), settings)
+    runner = DecisiveRunner(*fixed_setup(decisive=RULE))  # the fixed model of the pinned seed
     seed = 2256092403  # a force stop at the default physics (tests/data/weld_episodes_*.json)
     r = runner.run(P, seed=seed)
     d = r.diagnostics["decisive"]
@@ -89,8 +89,7 @@ def test_a_wedged_episode_runs_again_at_the_reference_and_the_log_keeps_both():
         again.reason,
         again.peak_force_N,
     )
-    no_rule = dataclasses.replace(RULE, band_share=None)
-    off = DecisiveRunner(load_scenario(), dataclasses.replace(settings, decisive=no_rule))
+    off = DecisiveRunner(*fixed_setup(decisive=dataclasses.replace(RULE, band_share=None)))
     plain = off.run(P, seed=seed)
     assert "decisive" not in plain.diagnostics and off._reference is None
     assert plain.reason == "excessive_force"

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from pih_drake.params import ActionParams
+from tests.fixed_model import fixed_setup
 
 pytestmark = pytest.mark.drake
 
@@ -35,14 +36,15 @@ def _pert(seed: int, rule: str):
 
 @pytest.fixture(scope="module")
 def runners():
-    from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
+    from pih_drake.sim.runner import EpisodeRunner
 
-    fast = load_sim_settings()
+    # the fixed model the pairs were made on (the weld, nothing drawn)
+    scenario, fast = fixed_setup()
     assert fast.early_success_depth_m and fast.start_clearance_m  # the defaults use both
     # no wall-time limit: on a busy machine a whole episode may take longer than max_wall_s
     fast = dataclasses.replace(fast, max_wall_s=3600.0)
     full = dataclasses.replace(fast, early_success_depth_m=None, start_clearance_m=None)
-    return EpisodeRunner(settings=fast), EpisodeRunner(settings=full)
+    return EpisodeRunner(scenario, fast), EpisodeRunner(scenario, full)
 
 
 @pytest.mark.parametrize(
@@ -74,7 +76,7 @@ def test_a_start_found_in_contact_is_simulated_again_from_the_start(runners, mon
     from pih_drake.trajectory.movements import InsertionPath
 
     fast, _ = runners
-    whole = EpisodeRunner(settings=dataclasses.replace(fast.settings, start_clearance_m=None))
+    whole = EpisodeRunner(fast.scenario, dataclasses.replace(fast.settings, start_clearance_m=None))
     p, seed = ActionParams(-0.5882352941176467, 28.636363636363633, 0.0, 10.0), 900000160
     b = whole.run(p, seed)
     monkeypatch.setattr(
@@ -97,7 +99,8 @@ def rule_runners(runners):
     fast = runners[0].settings
     watch = dataclasses.replace(fast, early_rules_stop=False, deep_success_depth_m=0.001)
     calm = dataclasses.replace(fast, early_success_depth_m=None, deep_success_depth_m=0.001)
-    return EpisodeRunner(settings=watch), EpisodeRunner(settings=calm)
+    scenario = runners[0].scenario
+    return EpisodeRunner(scenario, watch), EpisodeRunner(scenario, calm)
 
 
 def test_each_success_names_its_rule_and_a_watched_rule_fires_where_it_would_stop(

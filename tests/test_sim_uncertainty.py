@@ -137,9 +137,10 @@ def test_tcp_wrench_inverts_the_jacobian_transpose():
 
 @pytest.fixture(scope="module")
 def runner():
-    from pih_drake.sim.runner import EpisodeRunner
+    """The fixed model (the weld, nothing drawn) of the pinned episodes."""
+    from tests.fixed_model import fixed_runner
 
-    return EpisodeRunner()
+    return fixed_runner()
 
 
 def _plain(d: dict) -> dict:
@@ -150,7 +151,8 @@ def _plain(d: dict) -> dict:
 def test_the_weld_and_nominal_reproduce_todays_episodes_bit_for_bit(runner):
     from pih_drake.params import ActionParams
 
-    assert runner.scenario.gripper.grasp is None  # the default cell welds the pipe
+    assert runner.scenario.gripper.grasp is None  # the weld, nothing drawn
+    assert runner.settings.uncertainty.mode == "nominal"
     for case in json.loads(WELD_EPISODES.read_text()):
         r = runner.run(ActionParams(*case["params"]), seed=case["seed"])
         got = _plain(r.to_dict())
@@ -181,7 +183,7 @@ def test_the_compliant_grasp_inserts_the_welds_wedged_episode_and_records_its_sl
     from pih_drake.sim.runner import EpisodeRunner
 
     leader = json.loads(WELD_EPISODES.read_text())[0]  # the weld: stopped at 150.3 N
-    compliant = EpisodeRunner(scenario_from_data({"gripper": {"grasp": {}}}), runner.settings)
+    compliant = EpisodeRunner(scenario_from_data({}), runner.settings)  # the default cell
     r = compliant.run(ActionParams(*leader["params"]), seed=leader["seed"])
     assert r.success and r.peak_force_N < 100.0  # the pads gave instead of the arm
     slip = r.diagnostics["grasp_slip_pivot_deg"]

@@ -26,7 +26,9 @@ def test_a_study_states_what_differs_and_gets_every_range_of_the_sim_settings():
 def test_the_fixed_model_is_one_line_each_and_a_run_before_the_fields_reads_as_it():
     from pih_drake.study.rundir import legacy_defaults
 
-    fixed = load_study("paper", {"simulator.grasp": "weld", "simulator.uncertainty.mode": "nominal"})
+    fixed = load_study(
+        "paper", {"simulator.grasp": "weld", "simulator.uncertainty.mode": "nominal"}
+    )
     assert (fixed.simulator.grasp, fixed.simulator.uncertainty.ranges()) == ("weld", {})
     assert load_study("paper").simulator.grasp == "scenario"
     # the stored configs of runs before the real-cell defaults name neither field

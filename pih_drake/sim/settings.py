@@ -130,5 +130,6 @@ def fixed_model(scenario, settings: SimSettings):
 
     from pih_drake.cell.scenario import welded
 
-    return welded(scenario), replace(settings, uncertainty=replace(settings.uncertainty, mode="nominal"))
-
+    return welded(scenario), replace(
+        settings, uncertainty=replace(settings.uncertainty, mode="nominal")
+    )
