@@ -82,14 +82,14 @@ def test_a_full_disk_during_learning_is_exit_1_and_the_run_resumes(
     mounts("-t", "tmpfs", "-o", "size=8m", "tmpfs", target=disk)
     run = disk / "run"
     shutil.copytree(finished_run, run)
-    with open(disk / "filler", "wb", buffering=0) as f:  # leave about 8 kB: a few batches' rows
+    with open(disk / "filler", "wb", buffering=0) as f:  # leave 24 kB: run.json, a few rows
         try:
             while True:
                 f.write(b"\0" * 4096)
 
         except OSError:
             pass
-    os.truncate(disk / "filler", max(0, (disk / "filler").stat().st_size - 8192))
+    os.truncate(disk / "filler", max(0, (disk / "filler").stat().st_size - 24576))
     code, err = _err(capsys, ["learn", "--resume", str(run), "--iterations", "400", *INLINE])
     line = _the_error(err)
     assert code == 1 and "No space left on device (ENOSPC)" in line and str(disk) in line, err
