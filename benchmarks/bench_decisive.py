@@ -2,8 +2,9 @@
 
 Reads a committed run's sample logs (default docs/runs/paper), picks the episodes that
 ``pih_drake.sim.decisive`` would simulate again (an excessive-force failure, or a success whose
-peak came within ``--band`` of the force limit), and runs each at today's default physics and
-at the reference's (0.5 ms, the 0.25 mm hint), on ``--workers`` processes. It prints the
+peak came within ``--band`` of the force limit), and runs each on the run's model (its grasp
+and its unknowns: the weld and nothing drawn for a run from before them) at today's default
+physics and at the reference's (0.5 ms, the 0.25 mm hint), on ``--workers`` processes. It prints the
 share of the run's episodes touched, how many change outcome, and the CPU of the second
 simulations against the whole run's logged CPU::
 
@@ -57,14 +58,17 @@ def decisive_rows(rows: list[dict], limit_N: float, band: float) -> list[dict]:
     return out
 
 
-def _init() -> None:
-    from pih_drake.cell.scenario import load_scenario
+def _init(grasp: str, uncertainty) -> None:
+    """The worker's runners on the run's model: its grasp and its unknowns."""
+    import dataclasses
+
+    from pih_drake.cell.scenario import study_scenario
     from pih_drake.sim.decisive import reference_scenario
     from pih_drake.sim.runner import EpisodeRunner
     from pih_drake.sim.settings import load_sim_settings
 
-    st = load_sim_settings()
-    sc = load_scenario()
+    st = dataclasses.replace(load_sim_settings(), uncertainty=uncertainty)
+    sc = study_scenario(None, grasp)
     _RUNNERS["default"] = EpisodeRunner(sc, st)
     _RUNNERS["reference"] = EpisodeRunner(reference_scenario(sc, st.decisive), st)
 
@@ -121,7 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.run.name}: {len(picked)} of {len(rows)} episodes decisive at band {a.band:g}")
     if todo:
         ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(a.workers, ctx, _init) as pool, log.open("a") as f:
+        from pih_drake.study.rundir import RunDir
+
+        sim = RunDir.open(a.run)[1].simulator  # the run's model (a run before it: the weld)
+        model = (sim.grasp, sim.uncertainty)
+        with ProcessPoolExecutor(a.workers, ctx, _init, model) as pool, log.open("a") as f:
             for d in pool.map(_episode, todo):
                 f.write(json.dumps(d) + "\n")
                 f.flush()

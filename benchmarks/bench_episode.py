@@ -1,7 +1,7 @@
 """Episode cost: build time, wall time per episode, real-time factor, memory.
 
     nice python -m benchmarks.bench_episode [--episodes 50] [--leak 500] [--compare 40]
-    nice python -m benchmarks.bench_episode --against DIR [--against-random 40]
+    nice python -m benchmarks.bench_episode --against DIR [--against-random 40] [--nominal]
 
 Prints the diagram build time, the median / p90 wall time per episode over random points of
 ParameterGrid.paper() (random seeds), the real-time factor (simulated / wall time), the
@@ -14,6 +14,10 @@ benchmarks/lib/fidelity_configs.py: the whole free approach simulated, success o
 penetration every 5th step) and the default runner, interleaved episode by episode, on the
 successful tilted insertion of the paper study's chosen set (x = -0.588 mm, theta = 28.64 deg,
 phi = 0; 10 seeds) and on N random grid points; wall and CPU time.
+
+``--nominal`` runs this tree on the fixed model (the weld, nothing drawn): the defaults of
+every checkout from before the real-cell defaults, so ``--against`` such a checkout
+compares like with like in one command.
 
 ``--against DIR`` compares this tree's code with another checkout of the project (e.g.
 ``git worktree add ../old <commit>``) and does nothing else. This process runs as the
@@ -62,18 +66,23 @@ def main() -> None:
     ap.add_argument("--compare", type=int, default=40)
     ap.add_argument("--against", type=Path, help="another checkout to compare results with")
     ap.add_argument("--against-random", type=int, default=40)
+    ap.add_argument(
+        "--nominal",
+        action="store_true",
+        help="run this tree on the fixed model (the weld, nothing drawn), the defaults before"
+        " the real cell's: --against a checkout from before them compares like with like",
+    )
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.serve:
         return serve()
     if a.against is not None:
-        return against(a.against, a.against_random, a.seed)
+        return against(a.against, a.against_random, a.seed, a.nominal)
 
     rss0 = rss_mb()
     t0 = time.perf_counter()
-    from pih_drake.sim.runner import EpisodeRunner
 
-    runner = EpisodeRunner()
+    runner = make_runner(a.nominal)
     build = time.perf_counter() - t0
     print(f"build (import + diagram): {build:.2f} s (diagram only {runner.build_time_s:.2f} s)")
     print(f"RSS before import {rss0:.0f} MB, after build {rss_mb():.0f} MB")
@@ -253,11 +262,21 @@ def _same(a: dict, b: dict) -> str:
     return ""
 
 
-def against(other: Path, n_random: int, seed: int) -> None:
+def make_runner(nominal: bool):
+    """This tree's ``EpisodeRunner``: the defaults, or the fixed model when ``nominal``."""
+    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.sim.runner import EpisodeRunner
+    from pih_drake.sim.settings import fixed_model, load_sim_settings
+
+    if not nominal:
+        return EpisodeRunner()
+    return EpisodeRunner(*fixed_model(load_scenario(), load_sim_settings()))
+
+
+def against(other: Path, n_random: int, seed: int, nominal: bool = False) -> None:
     """Results and cost of this tree's runner against another checkout's, interleaved."""
     from pih_drake.params import ActionParams
     from pih_drake.sim import allocator
-    from pih_drake.sim.runner import EpisodeRunner
 
     # this tree as its workers run (on jemalloc when installed), the other as it ran
     allocator.reexec_with_allocator()
@@ -275,9 +294,11 @@ def against(other: Path, n_random: int, seed: int) -> None:
     before = json.loads(worker.stdout.readline())
     print(
         f"before: {before['package']} ({before.get('allocator', 'system')} allocator); after: "
-        f"this tree ({allocator.loaded_allocator()} allocator)"
+        f"this tree ({allocator.loaded_allocator()} allocator"
+        + ("; the fixed model: --nominal" if nominal else "")
+        + ")"
     )
-    runner = EpisodeRunner()
+    runner = make_runner(nominal)
     spent = _time_monitor()
     grid = ParameterGrid.paper()
     rng = np.random.default_rng(seed + 2)

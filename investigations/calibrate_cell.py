@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from pih_drake.cell.scenario import load_scenario
+from pih_drake.cell.scenario import load_scenario, welded
 from pih_drake.params import ActionParams
 from pih_drake.sim.perturbation import (
     DEFAULT_RULE,
@@ -46,7 +46,7 @@ def main() -> None:
     ap.add_argument("--cases", default="straight,miss,tilt")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
-    sc = load_scenario()
+    sc = welded(load_scenario())  # the fixed model its numbers were made on
     c = sc.contact
     pipe, fit = c.pipe, c.fitting
     if a.E is not None:
@@ -66,6 +66,7 @@ def main() -> None:
         c = dc.replace(c, discrete_approximation=a.approx)
     sc = dc.replace(sc, contact=c)
     st = load_sim_settings()
+    st = dc.replace(st, uncertainty=dc.replace(st.uncertainty, mode="nominal"))
     if a.dt:
         st = dc.replace(st, time_step_s=a.dt)
     if a.force_limit:

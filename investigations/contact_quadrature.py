@@ -120,8 +120,11 @@ def main(argv: list[str] | None = None) -> int:
 
     import pih_drake.sim.monitor as M
     import pih_drake.sim.runner as S
+    from pih_drake.cell.scenario import load_scenario
+    from pih_drake.sim.settings import fixed_model, load_sim_settings
 
-    runner = S.EpisodeRunner()
+    # the fixed model (the weld, nothing drawn) its figures were made on
+    runner = S.EpisodeRunner(*fixed_model(load_scenario(), load_sim_settings()))
     E = runner.scenario.contact.pipe.hydroelastic_modulus_Pa
     r_pipe = runner.scenario.pipe.radius_m
     grid = ParameterGrid.paper()

@@ -94,9 +94,12 @@ def main() -> None:
     ap.add_argument("--png", default="docs/scan.png")
     a = ap.parse_args()
 
+    from pih_drake.cell.scenario import load_scenario
     from pih_drake.sim.runner import EpisodeRunner
+    from pih_drake.sim.settings import fixed_model, load_sim_settings
 
-    runner = EpisodeRunner()
+    # the fixed model (the weld, nothing drawn) its figures were made on
+    runner = EpisodeRunner(*fixed_model(load_scenario(), load_sim_settings()))
     t0, c0 = time.perf_counter(), time.process_time()
     if a.straight:
         res = [runner.run(ActionParams(0.0, 0.0, 0.0), s) for s in range(a.straight)]

@@ -59,7 +59,13 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         html = args.keep or Path(tmp) / "replay.html"
-        runner = EpisodeRunner()  # alive until exit: Meshcat must die on this thread
+        from pih_drake.cell.scenario import load_scenario
+        from pih_drake.sim.settings import fixed_model, load_sim_settings
+
+        # the fixed model (the weld, nothing drawn) its figures were made on
+        runner = EpisodeRunner(
+            *fixed_model(load_scenario(), load_sim_settings())
+        )  # alive until exit: Meshcat must die on this thread
         result = runner.run(PARAMS, SEED, record=html)
         html.write_text(replay_page.set_label(html.read_text(), LABEL))
         screenshot(html, args.out, args.time)

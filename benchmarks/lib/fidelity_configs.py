@@ -41,17 +41,18 @@ def replace_path(obj, path: str, value):
 
 
 def resolve(conf: dict):
-    """The (scenario, sim settings) of ``{"sim": {...}, "scenario": {dotted: value}}``."""
+    """The (scenario, sim settings) of ``{"sim": {...}, "scenario": {dotted: value}}``, laid
+    over the fixed model (the weld, nothing drawn): the model the fidelity set was made on."""
     from pih_drake.cell.scenario import load_scenario
     from pih_drake.sim.runner import load_sim_settings
+    from pih_drake.sim.settings import fixed_model
 
-    st = load_sim_settings()
+    sc, st = fixed_model(load_scenario(), load_sim_settings())
     fields = {f.name for f in dataclasses.fields(st)}
     unknown = set(conf["sim"]) - fields
     if unknown:
         raise SystemExit(f"unknown SimSettings field {sorted(unknown)[0]!r}")
     st = dataclasses.replace(st, **conf["sim"])
-    sc = load_scenario()
     for path, v in conf["scenario"].items():
         sc = replace_path(sc, path, v)
     return sc, st
