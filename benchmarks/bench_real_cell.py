@@ -18,6 +18,12 @@ seeds. The log holds one JSON line per episode; the table on stdout gives per po
 configuration the successes, the episodes, the decision and the peak forces, and per
 configuration the mean wall time of an episode.
 
+``--region`` runs the block of ``REGION_*`` instead (36 grid points around the certified sets
+and the defaults' leader), each point 10 times closed at its first failure, and prints per
+configuration how many points passed all 10, the robust region's size within the block::
+
+    nice python -m benchmarks.bench_real_cell --log region.jsonl --region
+
 Configurations (``config_names``): ``weld`` (today's cell), ``weld_tcp`` (the weld stopped by
 the TCP force estimated from the joint torques alone, at the same limit), ``compliant``
 (``gripper.grasp: {}``),
@@ -58,6 +64,34 @@ POINTS = {
     # the set the paper study certifies at today's defaults (grid index 1486)
     "certified_today": ((-1.4705882352941178, 28.636363636363633, 11.25, 10.0), ()),
 }
+
+
+#: The block whose robust share ``--region`` measures: grid points of ParameterGrid.paper()
+#: around the sets certified on the fixed model and the defaults' leader (x = -0.59 mm,
+#: theta = 28.6 deg, phi = 0), by index steps of x (0.29 mm) and theta (every third, 4.1 deg).
+REGION_X_STEPS = range(11, 17)  # x = -1.76 ... -0.29 mm
+REGION_THETA_STEPS = (15, 18, 21)  # theta = 20.5, 24.5, 28.6 deg
+REGION_PHI_STEPS = (0, 1)  # phi = 0, 11.25 deg
+
+
+def region_points() -> dict[str, tuple[tuple[float, float, float, float], tuple[int, ...]]]:
+    """The ``--region`` block's points by name (``r<grid index>``), no seeds of their own."""
+    from pih_drake.params import ParameterGrid
+
+    grid = ParameterGrid.paper()
+    out = {}
+    for i in REGION_X_STEPS:
+        for j in REGION_THETA_STEPS:
+            for k in REGION_PHI_STEPS:
+                index = int(grid.flat_index((i, j, k)))
+                p = grid.params(index)
+                out[f"r{index}"] = ((p.x_mm, p.theta_deg, p.phi_deg, p.y_mm), ())
+    return out
+
+
+def all_points() -> dict:
+    """The named points and the region's."""
+    return POINTS | region_points()
 
 
 def config_names() -> list[str]:
@@ -113,16 +147,23 @@ def make_setup(name: str):
 
 
 def run_config(
-    name: str, points: list[str], episodes: int, target: float, min_episodes: int
+    name: str,
+    points: list[str],
+    episodes: int,
+    target: float,
+    min_episodes: int,
+    first_failure: bool = False,
 ) -> list[dict]:
-    """Run one configuration's points (in a process of its own)."""
+    """Run one configuration's points (in a process of its own); with ``first_failure`` a
+    point stops at its first failure (the region's test: all ``episodes`` or not)."""
     from pih_drake.params import ActionParams
     from pih_drake.sim.runner import EpisodeRunner
 
     runner = EpisodeRunner(*make_setup(name))
     rows = []
+    named = all_points()
     for point in points:
-        params, first = POINTS[point]
+        params, first = named[point]
         s = n = 0
         for seed in point_seeds(first, episodes):
             r = runner.run(ActionParams(*params), seed=seed)
@@ -139,9 +180,30 @@ def run_config(
                     "diagnostics": r.diagnostics,
                 }
             )
-            if n >= min_episodes and decide(s, n, target):
+            if first_failure and not r.success:
+                break
+            if not first_failure and n >= min_episodes and decide(s, n, target):
                 break
     return rows
+
+
+def region_table(rows: list[dict], episodes: int) -> str:
+    """Markdown table: per configuration, the block's points that passed all ``episodes``."""
+    configs = list(dict.fromkeys(r["config"] for r in rows))
+    out = ["| configuration | robust points (all episodes) | phi = 0 | phi = 11.25 | episodes |"]
+    out.append("| --- | --- | --- | --- | --- |")
+    for c in configs:
+        sel = [r for r in rows if r["config"] == c]
+        by: dict[str, list[dict]] = {}
+        for r in sel:
+            by.setdefault(r["point"], []).append(r)
+        robust = [
+            p for p, rs in by.items() if len(rs) >= episodes and all(r["success"] for r in rs)
+        ]
+        phi = {p: all_points()[p][0][2] for p in by}
+        n0 = sum(phi[p] == 0.0 for p in robust)
+        out.append(f"| {c} | {len(robust)} of {len(by)} | {n0} | {len(robust) - n0} | {len(sel)} |")
+    return "\n".join(out)
 
 
 def table(rows: list[dict], target: float) -> str:
@@ -171,6 +233,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--log", required=True, help="JSON-lines file to write (one row an episode)")
     ap.add_argument("--configs", nargs="*", default=config_names(), help="default: all")
     ap.add_argument("--points", nargs="*", default=list(POINTS), choices=list(POINTS))
+    ap.add_argument(
+        "--region",
+        action="store_true",
+        help="the block of REGION_*: each point --episodes times (default 10), closed at its"
+        " first failure; prints the robust points per configuration",
+    )
     ap.add_argument("--episodes", type=int, default=40, help="most episodes per point")
     ap.add_argument("--min-episodes", type=int, default=20, help="fewest episodes per point")
     ap.add_argument("--target", type=float, default=0.99, help="the sequential test's rate")
@@ -183,6 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= args.episodes <= 10000 or not 0.0 < args.target < 1.0 or args.workers < 1:
         print("--episodes must be in [1, 10000], --target in (0, 1), --workers >= 1")
         return 2
+    if args.region:
+        args.points = list(region_points())
+        if "--episodes" not in (argv if argv is not None else sys.argv):
+            args.episodes = 10
     log = Path(args.log)
     rows = [r for r in logged(log) if r["config"] in args.configs and r["point"] in args.points]
     done = {(r["config"], r["point"]) for r in rows}
@@ -198,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
         cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool,
     ):
         futures = {
-            pool.submit(run_config, c, [p], args.episodes, args.target, args.min_episodes): (c, p)
+            pool.submit(
+                run_config, c, [p], args.episodes, args.target, args.min_episodes, args.region
+            ): (c, p)
             for c, p in jobs
         }
         for fut in cf.as_completed(futures):
@@ -212,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
         (c, p): i for i, (c, p) in enumerate((c, p) for c in args.configs for p in args.points)
     }
     rows.sort(key=lambda r: order[(r["config"], r["point"])])
-    print(table(rows, args.target))
+    print(region_table(rows, args.episodes) if args.region else table(rows, args.target))
     return 0
 
 

@@ -57,3 +57,31 @@ def test_a_log_that_holds_every_pair_is_resumed_without_running_an_episode(tmp_p
     assert "1 of 1 (configuration, point) pairs" in out.err
     assert "| leader | 17/20 below, peak 29 N |" in out.out
     assert len(log.read_text().splitlines()) == 20  # nothing appended
+
+
+def test_the_region_block_holds_the_certified_sets_and_counts_only_points_passing_every_episode(
+    tmp_path, capsys
+):
+    import json
+
+    block = B.region_points()
+    assert len(block) == 36 and {"r1830", "r1486", "r1585"} <= set(block)
+    # r1830 passes 10 of 10, r1486 fails at its 4th, r1585 has only 9 episodes (open)
+    rows = [
+        {"config": "drawn", "point": p, "seed": s, "success": ok, "reason": "r",
+         "peak_force_N": 1.0, "wall_time_s": 0.1, "diagnostics": {}}
+        for p, oks in (("r1830", [True] * 10), ("r1486", [True] * 3 + [False]),
+                       ("r1585", [True] * 9))
+        for s, ok in enumerate(oks)
+    ]  # fmt: skip
+    assert B.region_table(rows, 10).splitlines()[2] == "| drawn | 1 of 3 | 1 | 0 | 23 |"
+    log = tmp_path / "region.jsonl"
+    log.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    # a log already holding one pair of each point named: nothing is run
+    argv = ["--log", str(log), "--configs", "drawn", "--region"]
+    rows_all = rows + [
+        {**rows[0], "point": p} for p in block if p not in ("r1830", "r1486", "r1585")
+    ]
+    log.write_text("".join(json.dumps(r) + "\n" for r in rows_all))
+    assert B.main(argv) == 0
+    assert "| drawn | 1 of 36 |" in capsys.readouterr().out
