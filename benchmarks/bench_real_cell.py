@@ -190,8 +190,11 @@ def run_config(
 def region_table(rows: list[dict], episodes: int) -> str:
     """Markdown table: per configuration, the block's points that passed all ``episodes``."""
     configs = list(dict.fromkeys(r["config"] for r in rows))
-    out = ["| configuration | robust points (all episodes) | phi = 0 | phi = 11.25 | episodes |"]
-    out.append("| --- | --- | --- | --- | --- |")
+    out = [
+        "| configuration | robust points (all episodes) | phi = 0 | phi = 11.25 | episodes"
+        " | wall per episode |"
+    ]
+    out.append("| --- | --- | --- | --- | --- | --- |")
     for c in configs:
         sel = [r for r in rows if r["config"] == c]
         by: dict[str, list[dict]] = {}
