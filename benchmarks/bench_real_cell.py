@@ -205,7 +205,11 @@ def region_table(rows: list[dict], episodes: int) -> str:
         ]
         phi = {p: all_points()[p][0][2] for p in by}
         n0 = sum(phi[p] == 0.0 for p in robust)
-        out.append(f"| {c} | {len(robust)} of {len(by)} | {n0} | {len(robust) - n0} | {len(sel)} |")
+        wall = sum(r["wall_time_s"] for r in sel) / len(sel)
+        out.append(
+            f"| {c} | {len(robust)} of {len(by)} | {n0} | {len(robust) - n0} | {len(sel)}"
+            f" | {wall:.2f} s |"
+        )
     return "\n".join(out)
 
 

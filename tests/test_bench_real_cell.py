@@ -74,7 +74,7 @@ def test_the_region_block_holds_the_certified_sets_and_counts_only_points_passin
                        ("r1585", [True] * 9))
         for s, ok in enumerate(oks)
     ]  # fmt: skip
-    assert B.region_table(rows, 10).splitlines()[2] == "| drawn | 1 of 3 | 1 | 0 | 23 |"
+    assert B.region_table(rows, 10).splitlines()[2] == "| drawn | 1 of 3 | 1 | 0 | 23 | 0.10 s |"
     log = tmp_path / "region.jsonl"
     log.write_text("".join(json.dumps(r) + "\n" for r in rows))
     # a log already holding one pair of each point named: nothing is run
