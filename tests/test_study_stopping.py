@@ -213,6 +213,17 @@ def _candidate_line(out: str, rank: int) -> str:
     return next(line for line in out.splitlines() if line.startswith(f"  {rank} "))
 
 
+def test_status_of_the_real_cell_run_says_why_its_best_set_is_not_certified(capsys):
+    # docs/runs/real-cell: both confirmations failed, so the race is over without a set
+    assert main(["status", str(ROOT / "docs" / "runs" / "real-cell")]) == 0
+    out = capsys.readouterr().out
+    assert "grasp: compliant, by friction in the pads" in out
+    assert out.rstrip().endswith(
+        "(grid index 1830; re-sampled 99.2 % (129 of 130; 95 % Clopper-Pearson interval"
+        " [95.8, 100.0] %), not certified (confirmation failed after 120))"
+    )
+
+
 def test_status_of_the_archived_paper_run_shows_its_certified_set(capsys):
     # docs/runs/paper: stopped by the rule; its leader failed confirmation, the second certified
     assert main(["status", str(ROOT / "docs" / "runs" / "paper")]) == 0

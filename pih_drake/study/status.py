@@ -90,7 +90,9 @@ def best_line(cfg: StudyConfig, chosen: dict | None, resampled: bool) -> str:
         )
     elif resampled and chosen["n"]:
         rate = rate_text(chosen["successes"], chosen["n"], cfg.learner.z)
-        how = f"re-sampled {rate}, not certified (yet)"
+        # the race's word on it (a failed confirmation is final), else it is still open
+        why = chosen.get("status") or "yet"
+        how = f"re-sampled {rate}, not certified ({why})"
     else:
         how = (
             f"learner estimate {_pct(chosen['estimate'])} +- {_pct(chosen['half_width'])} %,"
