@@ -220,6 +220,8 @@ def test_export_of_a_run_writes_the_robot_files_of_its_chosen_set(learn_run, tmp
     assert (tmp_path / "export" / "insertion.script").read_text().startswith("def pih_insertion")
     assert json.loads((tmp_path / "export" / "insertion.json").read_text())
     assert meta["run"] == str(run.resolve()) and meta["resampled_n"] == 20
+    # a surrogate run: the rate holds for no grasp model and no drawn unknowns
+    assert meta["certified"] in (True, False) and meta["grasp"] is None and meta["unknowns"] is None
 
 
 @pytest.mark.slow
@@ -295,3 +297,15 @@ def test_atomic_write_leaves_no_temporary_file(tmp_path):
     atomic_write_text(p, "one")
     atomic_write_text(p, "two")
     assert p.read_text() == "two" and [q.name for q in tmp_path.iterdir()] == ["f.txt"]
+
+
+@pytest.mark.slow
+def test_export_of_an_uncertified_set_says_so_and_names_what_its_rate_holds_over(tmp_path, capsys):
+    run = Path(__file__).resolve().parents[1] / "docs" / "runs" / "real-cell"
+    capsys.readouterr()
+    assert main(["export", str(run), "--export-dir", str(tmp_path / "export")]) == 0
+    err = capsys.readouterr().err
+    assert "note: grid index 1830 is not certified (confirmation failed after 120)" in err
+    meta = yaml.safe_load((tmp_path / "export" / "params.yaml").read_text())
+    assert meta["certified"] is False and meta["resampled_n"] == 130
+    assert meta["grasp"].startswith("compliant") and meta["unknowns"].startswith("drawn")

@@ -8,6 +8,7 @@ are, and which run and grid point they come from).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -58,9 +59,20 @@ def export(args, run_dir: str | Path | None = None) -> int:
         "resampled_success": chosen["mean"] if chosen["n"] else None,
         "resampled_ci": chosen["ci"] if chosen["n"] else None,
         "resampled_n": chosen["n"],
+        "certified": bool(chosen.get("certified")),
         "study_force_limit_N": limit_N,
-        "perturbation": run_sim.perturbation.describe(),  # what the success rate was under
+        # what the success rate was measured under
+        "perturbation": run_sim.perturbation.describe(),
+        "grasp": run_sim.describe_grasp(),
+        "unknowns": run_sim.describe_unknowns(),
     }
+    if not info["certified"]:
+        print(
+            f"note: grid index {chosen['index']} is not certified"
+            f" ({chosen.get('status') or 'the race has not reached the target'});"
+            " params.yaml says so",
+            file=sys.stderr,
+        )
     return exporter.run(
         args,
         params=params,
