@@ -632,6 +632,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--logged-n", type=int, default=1000, help="early-check --pairs logged")
     ap.add_argument(
+        "--model",
+        choices=["fixed", "defaults"],
+        default="fixed",
+        help="early-check: the fixed model (the weld, nothing drawn; the fidelity set's) or the"
+        " defaults (compliant, unknowns drawn); --pairs logged then takes the failures of the"
+        " committed runs made on that model",
+    )
+    ap.add_argument(
         "--physics",
         choices=["default", "reference"],
         default="default",
@@ -681,7 +689,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not a.set.is_file():
         ap.error(f"--set: no such file {a.set}")
-    pairs = logged_failures(a.logged_n) if a.pairs == "logged" else load_set(a.set)
+    pairs = logged_failures(a.logged_n, a.model) if a.pairs == "logged" else load_set(a.set)
     if a.pairs == "logged" and a.command != "early-check":
         ap.error("--pairs logged: only with early-check")
     if a.limit:
@@ -731,6 +739,8 @@ def main(argv: list[str] | None = None) -> int:
             }
         cand["sim"]["early_rules_stop"] = False
         cand["sim"].setdefault("deep_success_depth_m", DEEP_CHECKED_M)
+        if a.model != "fixed":
+            cand["model"] = a.model
     # the results file is keyed by the configuration and the code: a code change starts afresh
     name = "candidate-" + conf_hash(dict(cand, code=code_hash()))
     print(f"candidate {name}: {json.dumps(cand)}")
@@ -792,13 +802,27 @@ def _held(t_s) -> bool:
     return isinstance(t_s, float) and t_s == t_s
 
 
-def logged_failures(n: int) -> list[dict]:
-    """The failing episodes logged by the committed runs (docs/runs/*/*.jsonl.gz), once each:
-    every excessive-force failure, then the others by their logged whole-end-face depth,
-    deepest first, ``n`` in all (all runs are Drake's default cell and perturbation rule)."""
+def run_model(run: Path) -> str:
+    """``defaults`` for a committed run made on the defaults' model (its stored config draws
+    the unknowns), else ``fixed`` (a run before them: the weld, nothing drawn)."""
+    import yaml
+
+    if not (run / "config.yaml").is_file():
+        return "fixed"  # band-arms: a benchmark's log, made on the weld
+    sim = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("simulator") or {}
+    mode = (sim.get("uncertainty") or {}).get("mode", "nominal")
+    return "defaults" if mode == "drawn" and sim.get("grasp") == "scenario" else "fixed"
+
+
+def logged_failures(n: int, model: str = "fixed") -> list[dict]:
+    """The failing episodes logged by the committed runs made on ``model``
+    (docs/runs/*/*.jsonl.gz), once each: every excessive-force failure, then the others by
+    their logged whole-end-face depth, deepest first, ``n`` in all (all runs are Drake's
+    default cell and perturbation rule)."""
     runs = HERE.parent / "docs" / "runs"
     seen: dict[tuple, dict] = {}
-    for f in sorted(runs.glob("*/*.jsonl.gz")):
+    logs = [f for f in sorted(runs.glob("*/*.jsonl.gz")) if run_model(f.parent) == model]
+    for f in logs:
         for line in gzip.decompress(f.read_bytes()).decode().splitlines():
             d = json.loads(line)
             if "reason" not in d or d.get("success") or d["reason"] == "unreachable":

@@ -202,3 +202,24 @@ def test_the_fidelity_set_is_drawn_from_the_committed_map_around_the_paper_study
 def test_the_stored_reference_holds_an_outcome_for_every_pair_of_the_set():
     ref = bf.load_reference()
     assert sorted(ref) == sorted(bf.key(p) for p in bf.load_set())
+
+
+def test_the_fidelity_configs_run_on_the_fixed_model_unless_they_name_the_defaults():
+    from benchmarks.lib.fidelity_configs import resolve
+
+    sc, st = resolve({"sim": {}, "scenario": {}})
+    assert sc.gripper.grasp is None and st.uncertainty.mode == "nominal"
+    sc, st = resolve({"sim": {}, "scenario": {}, "model": "defaults"})
+    assert sc.gripper.grasp is not None and st.uncertainty.mode == "drawn"
+    with pytest.raises(SystemExit, match="model must be fixed or defaults"):
+        resolve({"sim": {}, "scenario": {}, "model": "real"})
+
+
+def test_logged_failures_come_from_the_runs_made_on_the_model_asked_for():
+    runs = Path(bf.HERE.parent / "docs" / "runs")
+    assert bf.run_model(runs / "real-cell") == "defaults"
+    assert bf.run_model(runs / "paper") == bf.run_model(runs / "band-arms") == "fixed"
+    fixed = bf.logged_failures(50)
+    drawn = bf.logged_failures(50, "defaults")
+    assert len(fixed) == len(drawn) == 50
+    assert not {bf.key(p) for p in fixed} & {bf.key(p) for p in drawn}

@@ -42,12 +42,18 @@ def replace_path(obj, path: str, value):
 
 def resolve(conf: dict):
     """The (scenario, sim settings) of ``{"sim": {...}, "scenario": {dotted: value}}``, laid
-    over the fixed model (the weld, nothing drawn): the model the fidelity set was made on."""
+    over the fixed model (the weld, nothing drawn): the model the fidelity set was made on.
+    ``"model": "defaults"`` lays them over the defaults instead (the compliant grasp, every
+    unknown drawn from the episode's seed)."""
     from pih_drake.cell.scenario import load_scenario
     from pih_drake.sim.runner import load_sim_settings
     from pih_drake.sim.settings import fixed_model
 
-    sc, st = fixed_model(load_scenario(), load_sim_settings())
+    sc, st = load_scenario(), load_sim_settings()
+    if conf.get("model", "fixed") == "fixed":
+        sc, st = fixed_model(sc, st)
+    elif conf["model"] != "defaults":
+        raise SystemExit(f"model must be fixed or defaults, got {conf['model']!r}")
     fields = {f.name for f in dataclasses.fields(st)}
     unknown = set(conf["sim"]) - fields
     if unknown:
