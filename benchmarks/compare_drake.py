@@ -107,9 +107,16 @@ _SIM = None
 
 def _init_worker(scenario: str | None) -> None:
     global _SIM
+    from dataclasses import replace
+
+    from pih_drake.sim.settings import load_sim_settings
     from pih_drake.study.simulators import DrakeBackend, SimSpec
 
-    _SIM = DrakeBackend(SimSpec(backend="drake", scenario=scenario))
+    # the fixed model its figures were made on: the weld, nothing drawn
+    nominal = replace(load_sim_settings().uncertainty, mode="nominal")
+    _SIM = DrakeBackend(
+        SimSpec(backend="drake", scenario=scenario, uncertainty=nominal, grasp="weld")
+    )
 
 
 def _episode(key: str, params: dict, seed: int) -> tuple[str, dict]:

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.lib import quasistatic_model as qs
-from pih_drake.cell.scenario import PartContact, Scenario, load_scenario
+from pih_drake.cell.scenario import PartContact, Scenario, load_scenario, welded
 from pih_drake.config import to_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,7 +101,7 @@ def rig_scenario(
     """The default scenario with friction mu on both parts and the rig's deeper bore
     (and, if given, another hydroelastic margin on both parts, another plant step and another
     resolution hint of the pipe)."""
-    s = load_scenario()
+    s = welded(load_scenario())  # the rig holds the pipe itself; the cache digest stays
 
     def with_mu(c: PartContact) -> PartContact:
         c = dataclasses.replace(c, mu_static=mu, mu_dynamic=mu)

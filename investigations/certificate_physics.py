@@ -79,12 +79,17 @@ def main(argv: list[str] | None = None) -> int:
         f"{a.run}: chosen grid index {chosen['index']}, {n_ok} of {len(pairs)} re-sampling "
         f"episodes succeeded in the run"
     )
-    tag = code_hash()
+    from benchmarks.bench_fidelity import run_model
+
+    # the run's own model: the fixed one (the weld, nothing drawn) or the defaults'
+    model = run_model(a.run)
+    tag = code_hash() + ("" if model == "fixed" else f"-{model}")
     names = {n: logged_name(n, tag) for n in {DEFAULT_CONFIG, a.config}}
     jobs = [(names[DEFAULT_CONFIG], p) for p in pairs[: a.check]]
     jobs += [(names[a.config], p) for p in pairs]
     log = RESULTS / f"certificate_{a.run.resolve().name}.jsonl"
-    rows = run_jobs({f: CONVERGENCE[n] for n, f in names.items()}, jobs, log, a.workers)
+    confs = {f: dict(CONVERGENCE[n], model=model) for n, f in names.items()}
+    rows = run_jobs(confs, jobs, log, a.workers)
     by = {}
     for r in rows:
         by.setdefault(r["config"], []).append(r)

@@ -34,7 +34,7 @@ feeder:
   travel_m: 0.010
 gripper:
   grasp_width_m: null     # null: the pipe's diameter
-  # null: the pipe is welded to the gripper (the grasp offset joints locked). A mapping
+  # weld: the pipe is welded to the gripper (the grasp offset joints locked). A mapping
   # ({} = the guessed defaults of pih_drake.cell.scenario.GraspConfig) holds it by friction
   # on PD-driven axial and pivot joints (docs/cell.md, "The compliant grasp").
   grasp: {}

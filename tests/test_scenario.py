@@ -64,8 +64,10 @@ def test_default_grasp_is_compliant_and_weld_or_null_the_weld():
 
     default = load_scenario()
     assert default.gripper.grasp == GraspConfig()  # the compliant grasp's defaults
-    # a null keeps the default mapping, as for every mapping; the weld has its word
-    assert scenario_from_data({"gripper": {"grasp": None}}).gripper.grasp == GraspConfig()
+    # a null meant the weld before; now it would keep the default: the file must say which
+    with pytest.raises(ConfigError, match=r"gripper.grasp: null is ambiguous: say weld .* or \{\}"):
+        scenario_from_data({"gripper": {"grasp": None}})
+    assert scenario_from_data({"gripper": None}).gripper.grasp == GraspConfig()
     assert scenario_from_data({"gripper": {"grasp": "weld"}}).gripper.grasp is None
     with pytest.raises(ConfigError, match=r"gripper.grasp must be a mapping .* or weld"):
         scenario_from_data({"gripper": {"grasp": "welded"}})
@@ -78,6 +80,15 @@ def test_default_grasp_is_compliant_and_weld_or_null_the_weld():
     assert GRIP_FORCE_RANGE_N[0] <= g.grip_force_N <= GRIP_FORCE_RANGE_N[1]
     assert g.axial_slip_N == pytest.approx(2 * g.pad_mu * g.grip_force_N)
     assert g.pivot_slip_N_m == pytest.approx(g.pad_mu * g.grip_force_N * g.pad_contact_length_m / 2)
+
+
+def test_a_calibrated_file_of_before_with_grasp_null_is_refused_in_one_line(tmp_path):
+    p = tmp_path / "cell.yaml"
+    p.write_text("arm: ur5\ngripper:\n  grasp_width_m: null\n  grasp: null\n")
+    with pytest.raises(ConfigError) as e:
+        load_scenario(p)
+    msg = str(e.value)
+    assert msg.startswith("cell.yaml: gripper.grasp: null is ambiguous") and "\n" not in msg
 
 
 def test_a_scenario_written_out_loads_back_to_itself_weld_or_compliant(tmp_path):

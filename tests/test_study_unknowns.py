@@ -1,6 +1,8 @@
 """A study's ``simulator.uncertainty``: the model's unknowns drawn per episode, stated in the
 run's config, status, report and episodes."""
 
+import json
+
 import pytest
 import yaml
 
@@ -34,9 +36,12 @@ def test_the_fixed_model_is_one_line_each_and_a_run_before_the_fields_reads_as_i
     # the stored configs of runs before the real-cell defaults name neither field
     old = legacy_defaults({"simulator": {"backend": "drake", "scenario": None}})["simulator"]
     assert (old["grasp"], old["uncertainty"]) == ("weld", {"mode": "nominal"})
-    mine = legacy_defaults({"simulator": {"scenario": "mine.yaml", "uncertainty": None}})
-    assert mine["simulator"]["grasp"] == "scenario"  # a scenario file keeps its own grasp
-    assert mine["simulator"]["uncertainty"] == {"mode": "nominal"}
+    mine = {"simulator": {"scenario": "mine.yaml", "uncertainty": None}}
+    assert legacy_defaults(json.loads(json.dumps(mine)))["simulator"]["grasp"] == "weld"
+    # a scenario file's grasp is the one its run recorded: a mapping is the compliant grasp
+    meta = {"provenance": {"scenario": {"gripper": {"grasp": {"grip_force_N": 80.0}}}}}
+    read = legacy_defaults(mine, meta)["simulator"]
+    assert (read["grasp"], read["uncertainty"]) == ("scenario", {"mode": "nominal"})
 
 
 @pytest.mark.parametrize(
@@ -64,6 +69,9 @@ def test_a_run_with_drawn_unknowns_stores_them_and_status_and_report_list_the_ra
     assert stored["grasp_tilt_deg"] == [-0.5, 0.5]  # the rest from models/default_sim.yaml
     _, cfg = RunDir.open(run)
     assert cfg.simulator.uncertainty.mu == (0.2, 0.4)
+    # the provenance records the settings the episodes use: the study's unknowns
+    prov = json.loads((run / "run.json").read_text())["provenance"]
+    assert prov["sim_settings"]["uncertainty"]["mu"] == [0.2, 0.4]
     # the lines of status and report (a Drake run's; this one ran the surrogate)
     from dataclasses import replace
 
@@ -74,6 +82,11 @@ def test_a_run_with_drawn_unknowns_stores_them_and_status_and_report_list_the_ra
     assert grasp == "grasp: compliant, by friction in the pads (the default cell's gripper.grasp)"
     assert line.startswith("unknowns: drawn per episode, uniform: mu 0.2 to 0.4, grasp_stiff")
     assert report._unknowns_lines(drake)[1].startswith("- Unknowns: drawn per episode, uniform:")
+    # a scenario file's grasp is named from what the run recorded, the file unread
+    mine = replace(drake.simulator, scenario="/elsewhere/mine.yaml")
+    assert mine.describe_grasp("weld") == "welded (the gripper.grasp of mine.yaml)"
+    assert mine.describe_grasp("scenario").startswith("compliant, by friction in the pads (")
+    assert mine.describe_grasp() == "the gripper.grasp of mine.yaml"
     weld = replace(drake, simulator=replace(drake.simulator, grasp="weld"))
     assert report._unknowns_lines(weld)[0] == (
         "- Grasp: welded to the gripper (simulator.grasp: weld)."

@@ -389,12 +389,26 @@ def scenario_from_data(data: dict | None, where: str = "") -> Scenario:
     Raises:
         ConfigError: one line naming the offending field.
     """
+    _refuse_null_grasp(data)
     return from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)), where)
 
 
 #: ``gripper.grasp``'s word for the weld: a null keeps the default cell's mapping (the
 #: compliant grasp), as a null does for every mapping of a scenario file.
 WELD = "weld"
+
+
+def _refuse_null_grasp(data) -> None:
+    """Refuse a file's explicit ``gripper.grasp: null``: it meant the weld before the default
+    cell held the pipe compliantly (calibrate wrote it so), and would now keep the compliant
+    default. The file must say which."""
+    gripper = data.get("gripper") if isinstance(data, dict) else None
+    if isinstance(gripper, dict) and "grasp" in gripper and gripper["grasp"] is None:
+        raise ConfigError(
+            f"gripper.grasp: null is ambiguous: say {WELD} (the pipe welded to the gripper, what"
+            " null meant before the default cell held it compliantly) or {} (the compliant"
+            " grasp's defaults)"
+        )
 
 
 def _weld_word(data: dict) -> dict:
@@ -445,6 +459,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     p = Path(path if path is not None else DEFAULT_SCENARIO)
     data = load_yaml(p) if path is not None else None
     try:
+        _refuse_null_grasp(data)
         sc = from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)))
     except ConfigError as e:
         raise ConfigError(f"{p.name}: {e}") from None

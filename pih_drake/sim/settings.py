@@ -117,7 +117,7 @@ def load_sim_settings(path: str | Path | None = None) -> SimSettings:
 
 def fixed_model(scenario, settings: SimSettings):
     """The fixed model of every run before the real-cell defaults: the pipe welded to the
-    gripper and nothing drawn (``gripper.grasp: null``, ``uncertainty.mode: nominal``).
+    gripper and nothing drawn (``gripper.grasp: weld``, ``uncertainty.mode: nominal``).
 
     Args:
         scenario: a ``pih_drake.cell.scenario.Scenario``.

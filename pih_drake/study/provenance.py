@@ -10,7 +10,7 @@ Recorded when a run directory is created (``RunDir.create``):
 - ``scenario`` and ``sim_settings``: the cell scenario as resolved for the study (the default
   cell with the study's scenario file laid over it, welded under `simulator.grasp: weld`)
   and the simulator settings the Drake
-  episodes use, stored whole as plain data, each with the sha256 of its canonical JSON
+  episodes use (with the study's ``simulator.uncertainty``), stored whole as plain data, each with the sha256 of its canonical JSON
   (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a glance. With the
   surrogate backend they are the physics of the run's replays only.
 
@@ -31,6 +31,7 @@ import hashlib
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 
@@ -106,7 +107,10 @@ def run_provenance(cfg) -> dict:
 
     sim = cfg.simulator
     scenario = json.loads(json.dumps(to_dict(study_scenario(sim.scenario, sim.grasp))))
-    settings = json.loads(json.dumps(to_dict(load_sim_settings())))
+    base = load_sim_settings()
+    if sim.uncertainty is not None:  # the unknowns the episodes draw: the study's
+        base = replace(base, uncertainty=sim.uncertainty)
+    settings = json.loads(json.dumps(to_dict(base)))
     return {
         "code": code_provenance(),
         "scenario_file": cfg.simulator.scenario,

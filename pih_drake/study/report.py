@@ -19,7 +19,7 @@ from pih_drake.study import plots, provenance, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
 from pih_drake.study.markup import href, md_text
 from pih_drake.study.run_meta import TIME_FORMAT, timestamp_s
-from pih_drake.study.rundir import RunDir
+from pih_drake.study.rundir import RunDir, recorded_grasp
 from pih_drake.study.selection import (
     RATE_INTERVAL,
     closed_note,
@@ -214,10 +214,11 @@ def force_limit_line(cfg: StudyConfig) -> str:
     )
 
 
-def _unknowns_lines(cfg: StudyConfig) -> list[str]:
+def _unknowns_lines(cfg: StudyConfig, run=None) -> list[str]:
     """The grasp and the model's unknowns (the Drake backend; a run before the fields: the
     weld, nominal)."""
-    grasp, text = cfg.simulator.describe_grasp(), cfg.simulator.describe_unknowns()
+    recorded = recorded_grasp(run.read_meta()) if run is not None else None
+    grasp, text = cfg.simulator.describe_grasp(recorded), cfg.simulator.describe_unknowns()
     lines = [] if grasp is None else [f"- Grasp: {md_text(grasp)}."]
     return lines + ([] if text is None else [f"- Unknowns: {md_text(text)}."])
 
@@ -311,7 +312,7 @@ def build_report(
         + ".",
         f"- Simulator: {cfg.simulator.backend}; perturbation {cfg.simulator.perturbation.describe()};"
         f" study seed {cfg.seed}.",
-        *_unknowns_lines(cfg),
+        *_unknowns_lines(cfg, run),
         force_limit_line(cfg),
         f"- Iterations: {len(rows)} of {cfg.iterations} learning simulations; "
         + resample_summary(cfg, table, n_res),
@@ -473,7 +474,7 @@ def build_naive_report(run: RunDir, cfg: StudyConfig, rows: list[dict]) -> Path:
         f"- {len(rows)} simulations over {len(summ)} grid points ({cfg.naive.repeats} each planned"
         f"{_stop_text(cfg, summ)}), simulator {cfg.simulator.backend}, seed {cfg.seed}.",
         f"- Perturbation {cfg.simulator.perturbation.describe()}.",
-        *_unknowns_lines(cfg),
+        *_unknowns_lines(cfg, run),
         *_contour_lines(cfg, summ),
         f"- Wall time {_fmt_s(wall)} over {len(sessions)} session(s).",
         "- Per-point table: [naive.csv](naive.csv); samples: "

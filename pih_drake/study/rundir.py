@@ -79,16 +79,27 @@ def config_identity(cfg: StudyConfig) -> dict:
     return json.loads(json.dumps(_json_safe(data)))
 
 
-def legacy_defaults(data: dict) -> dict:
+def recorded_grasp(meta: dict | None) -> str:
+    """``scenario`` when a run's provenance recorded a compliant grasp (a mapping), else
+    ``weld`` (a welded cell, or a run from before provenance: the weld then)."""
+    prov = (meta or {}).get("provenance")
+    scenario = prov.get("scenario") if isinstance(prov, dict) else None
+    gripper = scenario.get("gripper") if isinstance(scenario, dict) else None
+    grasp = gripper.get("grasp") if isinstance(gripper, dict) else None
+    return "scenario" if isinstance(grasp, dict) else "weld"
+
+
+def legacy_defaults(data: dict, meta: dict | None = None) -> dict:
     """A run's stored config (or identity) with what a field's absence meant when it ran.
 
     A run resolved before an option existed, or before its default changed, stored no value
     (or null) for it: it learned with the paper's fixed bandwidth, re-sampled the paper's
     fixed way (or, if sequential, raced every candidate from the first round in rounds of
     20), learned its whole ``iterations`` and drew its perturbation with rule
-    ``per_axis_mm``; it drew nothing (``uncertainty: {mode: nominal}``) and, on the default
-    cell, simulated the welded grasp (``simulator.grasp: weld``). Filling these in keeps an old run what it was, whatever today's
-    defaults are. Changes ``data`` in place and returns it.
+    ``per_axis_mm``; it drew nothing (``uncertainty: {mode: nominal}``) and simulated the
+    welded grasp (``simulator.grasp: weld``) unless its run.json ``meta`` recorded a compliant
+    one. Filling these in keeps an old run what it was, whatever today's defaults are.
+    Changes ``data`` in place and returns it.
     """
     if isinstance(data.get("learner"), dict):
         data["learner"].setdefault("bandwidth_selection", "fixed")
@@ -105,16 +116,17 @@ def legacy_defaults(data: dict) -> dict:
         pert["rule"] = "per_axis_mm"  # the only rule before the field (then null) existed
     if isinstance(sim, dict):
         # before the real-cell defaults the default cell was welded and nothing was drawn
-        # (null: the sim settings', nominal then); a scenario file keeps its own grasp
-        sim.setdefault("grasp", "weld" if sim.get("scenario") is None else "scenario")
+        # (null: the sim settings', nominal then); a scenario file's grasp then is the one
+        # its run recorded (run.json's provenance), since its nulls meant the weld
+        sim.setdefault("grasp", recorded_grasp(meta))
         if sim.get("uncertainty") is None:
             sim["uncertainty"] = {"mode": "nominal"}
     return data
 
 
-def _as_read(identity: dict) -> dict:
+def _as_read(identity: dict, meta: dict | None = None) -> dict:
     """A stored identity as the run's config is read now (:func:`legacy_defaults`)."""
-    data = unknowns_over_defaults(legacy_defaults(json.loads(json.dumps(identity))))
+    data = unknowns_over_defaults(legacy_defaults(json.loads(json.dumps(identity)), meta))
     return {k: v for k, v in data.items() if k not in MUTABLE_FIELDS}
 
 
@@ -242,7 +254,7 @@ class RunDir:
             raise ConfigError(
                 f"{p / cls.CONFIG}: the run's resolved config is empty or not a mapping"
             )
-        cfg = config_from_data(legacy_defaults(data), where=str(p / cls.CONFIG))
+        cfg = config_from_data(legacy_defaults(data, meta), where=str(p / cls.CONFIG))
         if meta.get("config_sha256") is None and not accept_unverified:
             raise ConfigError(
                 f"{p / cls.META}: no config_sha256, so {cls.CONFIG} cannot be checked against the"
@@ -288,7 +300,7 @@ class RunDir:
             return
         old = meta.get("config_identity")
         intact = isinstance(old, dict) and config_hash(old) == stored
-        diff = first_difference(_as_read(old), identity) if intact else None
+        diff = first_difference(_as_read(old, meta), identity) if intact else None
         if intact and diff is None:
             return  # only fields added since, all null
         if diff is None or not intact:

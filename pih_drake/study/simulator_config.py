@@ -142,15 +142,25 @@ class BackendConfig:
     uncertainty: UncertaintyConfig | None = None
     grasp: Literal["scenario", "weld"] = "scenario"
 
-    def describe_grasp(self) -> str | None:
-        """One phrase for reports: how the pipe is held (None: the surrogate backend)."""
+    def describe_grasp(self, recorded: str | None = None) -> str | None:
+        """One phrase for reports: how the pipe is held (None: the surrogate backend).
+
+        Args:
+            recorded: ``scenario`` or ``weld``, the grasp the run's provenance recorded
+                (``pih_drake.study.rundir.recorded_grasp``), which a scenario file's grasp
+                needs: the file is not read here.
+        """
         if self.backend != "drake":
             return None
         if self.grasp == "weld":
             return "welded to the gripper (simulator.grasp: weld)"
         if self.scenario is None:
             return "compliant, by friction in the pads (the default cell's gripper.grasp)"
-        return f"as {Path(self.scenario).name} says (its gripper.grasp; null: welded)"
+        name = Path(self.scenario).name
+        if recorded is None:
+            return f"the gripper.grasp of {name}"
+        held = "compliant, by friction in the pads" if recorded == "scenario" else "welded"
+        return f"{held} (the gripper.grasp of {name})"
 
     def describe_unknowns(self) -> str | None:
         """One phrase for reports: the unknowns' ranges when drawn; None when not set or the

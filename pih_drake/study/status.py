@@ -10,7 +10,7 @@ complete when the log was read.
 from __future__ import annotations
 
 from pih_drake.study.config import StudyConfig
-from pih_drake.study.rundir import RunDir
+from pih_drake.study.rundir import RunDir, recorded_grasp
 from pih_drake.study.selection import RATE_INTERVAL, level_pct, rate_cell, rate_text
 from pih_drake.study.stages.learn_loop import load_learn_loop
 from pih_drake.study.summary import summarize
@@ -20,8 +20,9 @@ def _pct(p: float) -> str:
     return f"{100 * p:.1f}"
 
 
-def _unknowns_lines(cfg: StudyConfig) -> list[str]:
-    grasp, text = cfg.simulator.describe_grasp(), cfg.simulator.describe_unknowns()
+def _unknowns_lines(cfg: StudyConfig, run: RunDir | None = None) -> list[str]:
+    recorded = recorded_grasp(run.read_meta()) if run is not None else None
+    grasp, text = cfg.simulator.describe_grasp(recorded), cfg.simulator.describe_unknowns()
     lines = [] if grasp is None else [f"grasp: {grasp}"]
     return lines + ([] if text is None else [f"unknowns: {text}"])
 
@@ -36,7 +37,7 @@ def status_lines(run: RunDir, cfg: StudyConfig) -> list[str]:
         f"run: {run.path} ({cfg.name}, learn {stage.get('status', 'not started')},"
         f" {n} learning simulations of at most {loop.cap})",
         f"perturbation: {cfg.simulator.perturbation.describe()}",
-        *_unknowns_lines(cfg),
+        *_unknowns_lines(cfg, run),
         f"stopping rule: learn.stop.kind {stop.kind}"
         + (
             f" (floor {stop.floor}, a check every {stop.every}, top {stop.top} over"
