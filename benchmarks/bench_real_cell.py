@@ -271,24 +271,35 @@ def main(argv: list[str] | None = None) -> int:
         file=sys.stderr,
     )
     ctx = multiprocessing.get_context("spawn")
-    # a process per pair (Drake leaks a plant per build); a pair's rows are appended whole
+    # a process per pair (Drake leaks a plant per build); a pair's rows are appended whole,
+    # and with --region a configuration's
     with (
         log.open("a") as f,
         cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool,
     ):
+        # the region's many short pairs: one process per configuration (a build costs ~1 s)
+        groups: dict[str, list[str]] = {}
+        for c, p in jobs:
+            groups.setdefault(c if args.region else f"{c}\0{p}", []).append(p)
         futures = {
             pool.submit(
-                run_config, c, [p], args.episodes, args.target, args.min_episodes, args.region
-            ): (c, p)
-            for c, p in jobs
+                run_config,
+                key.split("\0")[0],
+                pts,
+                args.episodes,
+                args.target,
+                args.min_episodes,
+                args.region,
+            ): key.split("\0")[0]
+            for key, pts in groups.items()
         }
         for fut in cf.as_completed(futures):
             got = fut.result()
             f.write("".join(json.dumps(r) + "\n" for r in got))
             f.flush()
             rows += got
-            c, p = futures[fut]
-            print(f"{c} {p}: {sum(r['success'] for r in got)}/{len(got)}", file=sys.stderr)
+            c = futures[fut]
+            print(f"{c}: {sum(r['success'] for r in got)}/{len(got)}", file=sys.stderr)
     order = {
         (c, p): i for i, (c, p) in enumerate((c, p) for c in args.configs for p in args.points)
     }
