@@ -115,3 +115,15 @@ def test_the_drake_backend_draws_the_studys_unknowns_and_the_row_records_the_dra
     row = make_row({**task, "seed": 11}, result, {"index": 0, "rep": 0})
     assert row["diag"]["draw.mu"] == 0.25
     assert -0.5 <= row["diag"]["draw.grasp_tilt_deg"] <= 0.5
+
+
+@pytest.mark.drake
+def test_the_drake_backend_of_a_welded_study_simulates_the_weld_and_draws_nothing():
+    from pih_drake.study.simulators import build_simulator, run_task
+
+    cfg = load_study("paper", {"simulator.grasp": "weld", "simulator.uncertainty.mode": "nominal"})
+    sim = build_simulator(SimSpec.from_config(cfg.simulator))
+    assert sim.runner.scenario.gripper.grasp is None
+    task = {"sample": 0, "params": {"x_mm": 5.0, "theta_deg": 0.0, "phi_deg": 0.0, "y_mm": 10.0}}
+    result = run_task(sim, {**task, "seed": 11})
+    assert not any(k.startswith(("draw.", "grasp_slip")) for k in result)
