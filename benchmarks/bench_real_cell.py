@@ -59,10 +59,12 @@ POINTS = {
     "neighbour": ((-0.8823529411764701, 23.18181818181818, 0.0, 10.0), (900000243, 900000275)),
     "region_phi0": ((-2.6470588235294117, 17.727272727272727, 0.0, 10.0), (900000609,)),
     "region_phi11": ((-2.941176470588235, 20.454545454545453, 11.25, 10.0), (900000602,)),
-    # the set docs/runs/paper certifies (grid index 1585)
+    # the set docs/runs/paper certifies on the fixed model (grid index 1585)
     "certified_committed": ((-1.176470588235294, 24.545454545454543, 0.0, 10.0), ()),
-    # the set the paper study certifies at today's defaults (grid index 1486)
+    # the set the paper study certifies on the fixed model (grid index 1486)
     "certified_today": ((-1.4705882352941178, 28.636363636363633, 11.25, 10.0), ()),
+    # the best set of the paper study at the defaults, not certified (grid index 1830)
+    "best_defaults": ((-0.5882352941176472, 28.636363636363633, 0.0, 10.0), ()),
 }
 
 
