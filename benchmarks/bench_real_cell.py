@@ -64,7 +64,7 @@ POINTS = {
     # the set the paper study certifies on the fixed model (grid index 1486)
     "certified_today": ((-1.4705882352941178, 28.636363636363633, 11.25, 10.0), ()),
     # the best set of the paper study at the defaults, not certified (grid index 1830)
-    "best_defaults": ((-0.5882352941176472, 28.636363636363633, 0.0, 10.0), ()),
+    "best_defaults": ((-0.5882352941176467, 28.636363636363633, 0.0, 10.0), ()),
 }
 
 
