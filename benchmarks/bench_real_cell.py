@@ -76,15 +76,18 @@ REGION_THETA_STEPS = (15, 18, 21)  # theta = 20.5, 24.5, 28.6 deg
 REGION_PHI_STEPS = (0, 1)  # phi = 0, 11.25 deg
 
 
-def region_points() -> dict[str, tuple[tuple[float, float, float, float], tuple[int, ...]]]:
-    """The ``--region`` block's points by name (``r<grid index>``), no seeds of their own."""
+def region_points(
+    phi_steps: tuple[int, ...] = REGION_PHI_STEPS,
+) -> dict[str, tuple[tuple[float, float, float, float], tuple[int, ...]]]:
+    """The ``--region`` block's points by name (``r<grid index>``), no seeds of their own;
+    ``phi_steps`` picks its phi slices (grid steps: 0 is phi = 0, 1 is 11.25 deg)."""
     from pih_drake.params import ParameterGrid
 
     grid = ParameterGrid.paper()
     out = {}
     for i in REGION_X_STEPS:
         for j in REGION_THETA_STEPS:
-            for k in REGION_PHI_STEPS:
+            for k in phi_steps:
                 index = int(grid.flat_index((i, j, k)))
                 p = grid.params(index)
                 out[f"r{index}"] = ((p.x_mm, p.theta_deg, p.phi_deg, p.y_mm), ())
@@ -248,6 +251,14 @@ def main(argv: list[str] | None = None) -> int:
         help="the block of REGION_*: each point --episodes times (default 10), closed at its"
         " first failure; prints the robust points per configuration",
     )
+    ap.add_argument(
+        "--region-phi",
+        type=int,
+        nargs="+",
+        default=list(REGION_PHI_STEPS),
+        choices=list(REGION_PHI_STEPS),
+        help="--region: the block's phi slices as grid steps (0: phi = 0, 1: 11.25 deg)",
+    )
     ap.add_argument("--episodes", type=int, default=40, help="most episodes per point")
     ap.add_argument("--min-episodes", type=int, default=20, help="fewest episodes per point")
     ap.add_argument("--target", type=float, default=0.99, help="the sequential test's rate")
@@ -261,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         print("--episodes must be in [1, 10000], --target in (0, 1), --workers >= 1")
         return 2
     if args.region:
-        args.points = list(region_points())
+        args.points = list(region_points(tuple(args.region_phi)))
         if "--episodes" not in (argv if argv is not None else sys.argv):
             args.episodes = 10
     log = Path(args.log)
