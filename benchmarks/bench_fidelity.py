@@ -74,6 +74,7 @@ from benchmarks.lib.fidelity_configs import (
     is_the_default,
     logged_name,
     parse_overrides,
+    run_model,
 )
 from benchmarks.lib.fidelity_runs import read_log, results_any_code, run_jobs
 from benchmarks.lib.fidelity_set import (
@@ -800,18 +801,6 @@ DEEP_CHECKED_M = 0.001
 def _held(t_s) -> bool:
     """A watched rule's time: a number when it held (NaN, or None from JSON, when not)."""
     return isinstance(t_s, float) and t_s == t_s
-
-
-def run_model(run: Path) -> str:
-    """``defaults`` for a committed run made on the defaults' model (its stored config draws
-    the unknowns), else ``fixed`` (a run before them: the weld, nothing drawn)."""
-    import yaml
-
-    if not (run / "config.yaml").is_file():
-        return "fixed"  # band-arms: a benchmark's log, made on the weld
-    sim = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("simulator") or {}
-    mode = (sim.get("uncertainty") or {}).get("mode", "nominal")
-    return "defaults" if mode == "drawn" and sim.get("grasp") == "scenario" else "fixed"
 
 
 def logged_failures(n: int, model: str = "fixed") -> list[dict]:

@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{a.run}: chosen grid index {chosen['index']}, {n_ok} of {len(pairs)} re-sampling "
         f"episodes succeeded in the run"
     )
-    from benchmarks.bench_fidelity import run_model
+    from benchmarks.lib.fidelity_configs import run_model
 
     # the run's own model: the fixed one (the weld, nothing drawn) or the defaults'
     model = run_model(a.run)

@@ -189,3 +189,15 @@ DEFAULT = CONVERGENCE[DEFAULT_CONFIG]
 #: The first releases' contact (0.1 mm margins, 2 ms) with the paper's perturbation:
 #: "baseline" in the timings of ``compare``.
 BASELINE = CONVERGENCE[COST_BASE]
+
+
+def run_model(run) -> str:
+    """``defaults`` for a committed run made on the defaults' model (its stored config draws
+    the unknowns), else ``fixed`` (a run before them: the weld, nothing drawn)."""
+    import yaml
+
+    if not (run / "config.yaml").is_file():
+        return "fixed"  # band-arms: a benchmark's log, made on the weld
+    sim = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("simulator") or {}
+    mode = (sim.get("uncertainty") or {}).get("mode", "nominal")
+    return "defaults" if mode == "drawn" and sim.get("grasp") == "scenario" else "fixed"
