@@ -195,6 +195,7 @@ def run_config(
 def region_table(rows: list[dict], episodes: int) -> str:
     """Markdown table: per configuration, the block's points that passed all ``episodes``."""
     configs = list(dict.fromkeys(r["config"] for r in rows))
+    phi_of = {name: point[0][2] for name, point in all_points().items()}
     out = [
         "| configuration | robust points (all episodes) | phi = 0 | phi = 11.25 | episodes"
         " | wall per episode |"
@@ -208,8 +209,7 @@ def region_table(rows: list[dict], episodes: int) -> str:
         robust = [
             p for p, rs in by.items() if len(rs) >= episodes and all(r["success"] for r in rs)
         ]
-        phi = {p: all_points()[p][0][2] for p in by}
-        n0 = sum(phi[p] == 0.0 for p in robust)
+        n0 = sum(phi_of[p] == 0.0 for p in robust)
         wall = sum(r["wall_time_s"] for r in sel) / len(sel)
         out.append(
             f"| {c} | {len(robust)} of {len(by)} | {n0} | {len(robust) - n0} | {len(sel)}"

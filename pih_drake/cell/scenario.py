@@ -389,6 +389,11 @@ def scenario_from_data(data: dict | None, where: str = "") -> Scenario:
     Raises:
         ConfigError: one line naming the offending field.
     """
+    return _over_default_cell(data, where)
+
+
+def _over_default_cell(data: dict | None, where: str = "") -> Scenario:
+    """A scenario file's data laid over the default cell, its grasp word read, validated."""
     _refuse_null_grasp(data)
     return from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)), where)
 
@@ -459,8 +464,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     p = Path(path if path is not None else DEFAULT_SCENARIO)
     data = load_yaml(p) if path is not None else None
     try:
-        _refuse_null_grasp(data)
-        sc = from_dict(Scenario, _weld_word(merge(load_yaml(DEFAULT_SCENARIO), data)))
+        sc = _over_default_cell(data)
     except ConfigError as e:
         raise ConfigError(f"{p.name}: {e}") from None
     if path is not None:

@@ -47,12 +47,13 @@ def export(args, run_dir: str | Path | None = None) -> int:
         raise ConfigError("export needs either RUN_DIR or --params")
     if run_dir is None:
         return exporter.run(args)
-    from pih_drake.study.rundir import RunDir
+    from pih_drake.study.rundir import RunDir, model_phrases
 
     params, run_sim, chosen = chosen_params(
         run_dir, accept_unverified=getattr(args, "accept_unverified", False)
     )
     limit_N = run_sim.resolved_force_limit_N  # the robot stops where the episodes failed
+    grasp, unknowns = model_phrases(run_sim, RunDir(run_dir).read_meta())
     info = {
         "run": str(Path(run_dir).resolve()),
         "grid_index": chosen["index"],
@@ -63,8 +64,8 @@ def export(args, run_dir: str | Path | None = None) -> int:
         "study_force_limit_N": limit_N,
         # what the success rate was measured under
         "perturbation": run_sim.perturbation.describe(),
-        "grasp": run_sim.describe_grasp(),
-        "unknowns": run_sim.describe_unknowns(),
+        "grasp": grasp,
+        "unknowns": unknowns,
     }
     if not info["certified"]:
         print(

@@ -8,11 +8,11 @@ Recorded when a run directory is created (``RunDir.create``):
   (``null`` without Drake) and the Python version. Every session of the run records its own
   ``code`` too, so a run resumed under other code says so.
 - ``scenario`` and ``sim_settings``: the cell scenario as resolved for the study (the default
-  cell with the study's scenario file laid over it, welded under `simulator.grasp: weld`)
-  and the simulator settings the Drake
-  episodes use (with the study's ``simulator.uncertainty``), stored whole as plain data, each with the sha256 of its canonical JSON
-  (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a glance. With the
-  surrogate backend they are the physics of the run's replays only.
+  cell with the study's scenario file laid over it, welded under ``simulator.grasp: weld``)
+  and the simulator settings the Drake episodes use (with the study's
+  ``simulator.uncertainty``), stored whole as plain data, each with the sha256 of its
+  canonical JSON (``scenario_sha256``, ``sim_settings_sha256``) so two runs compare at a
+  glance. With the surrogate backend they are the physics of the run's replays only.
 
 A Drake run's episodes go on (``--resume``, ``resample``) only on the physics they ran with
 (:func:`check_resumable`): a run whose recorded scenario or simulator settings differ from

@@ -19,7 +19,7 @@ from pih_drake.study import plots, provenance, report_html, tables
 from pih_drake.study.config import KERNEL_REPRESENTATIONS, StudyConfig
 from pih_drake.study.markup import href, md_text
 from pih_drake.study.run_meta import TIME_FORMAT, timestamp_s
-from pih_drake.study.rundir import RunDir, recorded_grasp
+from pih_drake.study.rundir import RunDir, model_phrases
 from pih_drake.study.selection import (
     RATE_INTERVAL,
     closed_note,
@@ -217,8 +217,7 @@ def force_limit_line(cfg: StudyConfig) -> str:
 def _unknowns_lines(cfg: StudyConfig, run=None) -> list[str]:
     """The grasp and the model's unknowns (the Drake backend; a run before the fields: the
     weld, nominal)."""
-    recorded = recorded_grasp(run.read_meta()) if run is not None else None
-    grasp, text = cfg.simulator.describe_grasp(recorded), cfg.simulator.describe_unknowns()
+    grasp, text = model_phrases(cfg.simulator, run.read_meta() if run is not None else None)
     lines = [] if grasp is None else [f"- Grasp: {md_text(grasp)}."]
     return lines + ([] if text is None else [f"- Unknowns: {md_text(text)}."])
 

@@ -89,6 +89,14 @@ def recorded_grasp(meta: dict | None) -> str:
     return "scenario" if isinstance(grasp, dict) else "weld"
 
 
+def model_phrases(sim, meta: dict | None = None) -> tuple[str | None, str | None]:
+    """How a run's pipe is held and which unknowns it draws, one phrase each (None: not for
+    this backend), from its ``simulator`` config; ``meta``, its run.json, names a scenario
+    file's grasp."""
+    recorded = recorded_grasp(meta) if meta is not None else None
+    return sim.describe_grasp(recorded), sim.describe_unknowns()
+
+
 def legacy_defaults(data: dict, meta: dict | None = None) -> dict:
     """A run's stored config (or identity) with what a field's absence meant when it ran.
 

@@ -10,7 +10,7 @@ complete when the log was read.
 from __future__ import annotations
 
 from pih_drake.study.config import StudyConfig
-from pih_drake.study.rundir import RunDir, recorded_grasp
+from pih_drake.study.rundir import RunDir, model_phrases
 from pih_drake.study.selection import RATE_INTERVAL, level_pct, rate_cell, rate_text
 from pih_drake.study.stages.learn_loop import load_learn_loop
 from pih_drake.study.summary import summarize
@@ -21,8 +21,7 @@ def _pct(p: float) -> str:
 
 
 def _unknowns_lines(cfg: StudyConfig, run: RunDir | None = None) -> list[str]:
-    recorded = recorded_grasp(run.read_meta()) if run is not None else None
-    grasp, text = cfg.simulator.describe_grasp(recorded), cfg.simulator.describe_unknowns()
+    grasp, text = model_phrases(cfg.simulator, run.read_meta() if run is not None else None)
     lines = [] if grasp is None else [f"grasp: {grasp}"]
     return lines + ([] if text is None else [f"unknowns: {text}"])
 
