@@ -25,10 +25,11 @@ early_success_force_share: 0.5 # ... and the contact force (window mean) is at m
                               #   face 0.48 mm in at 130-155 N (bench_fidelity early-check)
 penetration_every: 10     # the penetration diagnostic (a Python loop) every 10th step
 early_rules_stop: true    # the early and the calm rule stop the episode (false: only watched)
-deep_success_depth_m: null # the calm rule, off until validated (bench_fidelity early-check):
-deep_success_force_N: 20.0 #   from movement 2, centre 1 mm deep (plus the chamfer) in the bore,
-deep_success_steps: 10     #   <= 20 N of contact force for 10 steps in a row, the arm keeping
-deep_success_rotated_deg: 1.0 # up, rotated >= 1 deg towards the bore axis (issue 37's traces)
+deep_success_depth_m: 0.001 # the calm rule (null: off): from movement 2, the centre 1 mm deep
+deep_success_force_N: 20.0 #   (plus the chamfer) in the bore, <= 20 N of contact force for 10
+deep_success_steps: 10     #   steps in a row, the arm keeping up, rotated >= 1 deg towards the
+deep_success_rotated_deg: 1.0 # bore axis; no false success in 1000 logged failures at either
+                              # physics (bench_fidelity early-check --model defaults)
 collision_crop: true      # the bore collides through the triangles the pipe can reach
 # The robot's own stop (docs/cell.md, "The arm's limits and its own stop"): the TCP force estimated from the joint
 # torques, beside the contact-force stop above. null: off.

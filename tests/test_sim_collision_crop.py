@@ -26,7 +26,7 @@ def test_a_tilted_insertion_on_the_cropped_mesh_has_the_whole_mesh_outcome(runne
     p = ActionParams(-0.5882352941176472, 28.636363636363637, 0.0)
     a, b = crop.run(p, 3), whole.run(p, 3)
     assert a.success and b.success and a.reason == b.reason == "inserted"
-    assert a.decided_by == b.decided_by == "early_rim"
+    assert a.decided_by == b.decided_by == "deep_calm"
     # the same contact polygons in another order: the same forces to rounding
     assert a.peak_force_N == pytest.approx(b.peak_force_N, rel=1e-6)
     assert a.sim_time_s == pytest.approx(b.sim_time_s, abs=1e-9)

@@ -43,7 +43,9 @@ def runners():
     assert fast.early_success_depth_m and fast.start_clearance_m  # the defaults use both
     # no wall-time limit: on a busy machine a whole episode may take longer than max_wall_s
     fast = dataclasses.replace(fast, max_wall_s=3600.0)
-    full = dataclasses.replace(fast, early_success_depth_m=None, start_clearance_m=None)
+    full = dataclasses.replace(
+        fast, early_success_depth_m=None, deep_success_depth_m=None, start_clearance_m=None
+    )
     return EpisodeRunner(scenario, fast), EpisodeRunner(scenario, full)
 
 
@@ -92,33 +94,37 @@ TILTED = ActionParams(-0.5882352941176472, 28.636363636363637, 0.0, 10.0)
 
 @pytest.fixture(scope="module")
 def rule_runners(runners):
-    """Runners that watch both early rules (stopping at the success depth) and that stop at
-    the calm rule alone."""
+    """Runners that watch both early rules (stopping at the success depth), that stop at the
+    calm rule alone and at the early rule alone."""
     from pih_drake.sim.runner import EpisodeRunner
 
     fast = runners[0].settings
-    watch = dataclasses.replace(fast, early_rules_stop=False, deep_success_depth_m=0.001)
-    calm = dataclasses.replace(fast, early_success_depth_m=None, deep_success_depth_m=0.001)
+    assert fast.deep_success_depth_m == 0.001  # the default has the calm rule on
+    watch = dataclasses.replace(fast, early_rules_stop=False)
+    calm = dataclasses.replace(fast, early_success_depth_m=None)
+    early = dataclasses.replace(fast, deep_success_depth_m=None)
     scenario = runners[0].scenario
-    return EpisodeRunner(scenario, watch), EpisodeRunner(scenario, calm)
+    return tuple(EpisodeRunner(scenario, s) for s in (watch, calm, early))
 
 
 def test_each_success_names_its_rule_and_a_watched_rule_fires_where_it_would_stop(
     runners, rule_runners
 ):
     fast, _ = runners
-    watch, calm = rule_runners
-    a, w, c = fast.run(TILTED, 0), watch.run(TILTED, 0), calm.run(TILTED, 0)
-    assert a.success and w.success and c.success
-    assert (a.decided_by, w.decided_by, c.decided_by) == ("early_rim", "success_depth", "deep_calm")
+    a, w, c, e = (r.run(TILTED, 0) for r in (fast, *rule_runners))
+    assert a.success and w.success and c.success and e.success
+    got = (a.decided_by, w.decided_by, c.decided_by, e.decided_by)
+    assert got == ("deep_calm", "success_depth", "deep_calm", "early_rim")
     # the same physics up to each stop: the watched rules held on the steps the others stopped
-    assert w.early_rule_s == pytest.approx(a.sim_time_s, abs=1e-9) == a.early_rule_s
+    assert w.early_rule_s == pytest.approx(e.sim_time_s, abs=1e-9) == e.early_rule_s
     assert w.deep_rule_s == pytest.approx(c.sim_time_s, abs=1e-9) == c.deep_rule_s
+    # the default stops at the first rule to hold: here the calm one, before the rim is in
+    assert a.sim_time_s == c.sim_time_s < e.sim_time_s
     assert c.sim_time_s < w.sim_time_s and w.depth_m >= fast.settings.success_depth_m
 
 
 def test_watched_rules_stay_silent_on_a_wedged_failure(rule_runners):
-    watch, _ = rule_runners
+    watch = rule_runners[0]
     row = next(r for r in PAIRS if r["full_episode"] == "excessive_force")  # 0.055 mm deep
     p = ActionParams(*(float(row[k]) for k in ("x_mm", "theta_deg", "phi_deg", "y_mm")))
     r = watch.run(p, int(row["seed"]), perturbation=_pert(int(row["seed"]), row["rule"]))

@@ -29,6 +29,7 @@ from pih_drake.sim.uncertainty import (
 )
 
 WELD_EPISODES = Path(__file__).parent / "data" / "weld_episodes_0d13b50.json"
+CALM_OFF = {"deep_success_depth_m": None}  # the settings of 0d13b50 had no calm rule
 
 
 def drawn(**ranges) -> UncertaintyConfig:
@@ -153,12 +154,21 @@ def test_the_weld_and_nominal_reproduce_todays_episodes_bit_for_bit(runner):
 
     assert runner.scenario.gripper.grasp is None  # the weld, nothing drawn
     assert runner.settings.uncertainty.mode == "nominal"
+    from pih_drake.sim.runner import EpisodeRunner
+
+    # 0d13b50 had no calm rule: with it off the episodes are the same to the bit
+    then = EpisodeRunner(runner.scenario, dataclasses.replace(runner.settings, **CALM_OFF))
     for case in json.loads(WELD_EPISODES.read_text()):
-        r = runner.run(ActionParams(*case["params"]), seed=case["seed"])
+        params = ActionParams(*case["params"])
+        r = then.run(params, seed=case["seed"])
         got = _plain(r.to_dict())
         got.pop("wall_time_s")
         assert got == case["result"], case["params"]
         assert r.diagnostics == {}
+        if r.success:  # the calm rule only stops a success sooner
+            now = runner.run(params, seed=case["seed"])
+            assert (now.success, now.reason) == (True, r.reason)
+            assert now.sim_time_s < r.sim_time_s and now.decided_by == "deep_calm"
 
 
 @pytest.mark.drake
