@@ -324,6 +324,8 @@ def against(other: Path, n_random: int, seed: int, nominal: bool = False) -> Non
             diffs.append(f"{job}: {why}")
         reasons[r.reason] += 1
         steps = max(1.0, (r.sim_time_s - r.start_time_s) / dt)
+        # each side's own steps: an earlier stop simulates fewer of them
+        steps_before = max(1.0, (before["sim_time_s"] - before.get("start_time_s", 0.0)) / dt)
         rows.append(
             (
                 before["wall_time_s"],
@@ -332,6 +334,7 @@ def against(other: Path, n_random: int, seed: int, nominal: bool = False) -> Non
                 after["cpu_s"],
                 before["monitor_s"],
                 after["monitor_s"],
+                steps_before,
                 steps,
             )
         )
@@ -357,12 +360,12 @@ def against(other: Path, n_random: int, seed: int, nominal: bool = False) -> Non
         f"CPU per episode, in total: before {A[:, 2].mean():.4f} s, after {A[:, 3].mean():.4f} s: "
         f"ratio before / after {A[:, 2].sum() / A[:, 3].sum():.3f}"
     )
-    steps = A[:, 6].sum()
+    sb, sa = A[:, 6].sum(), A[:, 7].sum()
     print(
-        f"CPU per simulated plant step, in total: before {A[:, 2].sum() / steps * 1e6:.1f} us, "
-        f"after {A[:, 3].sum() / steps * 1e6:.1f} us; of it in the per-step monitor: before "
-        f"{A[:, 4].sum() / steps * 1e6:.2f} us, after {A[:, 5].sum() / steps * 1e6:.2f} us "
-        f"({int(steps)} steps each)"
+        f"CPU per simulated plant step, in total: before {A[:, 2].sum() / sb * 1e6:.1f} us, "
+        f"after {A[:, 3].sum() / sa * 1e6:.1f} us; of it in the per-step monitor: before "
+        f"{A[:, 4].sum() / sb * 1e6:.2f} us, after {A[:, 5].sum() / sa * 1e6:.2f} us "
+        f"({int(sb)} steps before, {int(sa)} after)"
     )
 
 

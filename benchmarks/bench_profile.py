@@ -2,10 +2,13 @@
 per-step monitor, planning and reset.
 
     nice python -m benchmarks.bench_profile [--successes 12] [--failures 24] [--rate 250]
+        [--nominal]
 
 Runs a study-like mix of episodes in one process, built once: ``--successes`` seeds at the
-paper study's certified set (x = -1.18 mm, theta = 24.5 deg, phi = 0), all successes, and
-``--failures`` random points of ``ParameterGrid.paper()`` with random seeds (mostly failures).
+paper study's best set at the defaults (x = -0.59 mm, theta = 28.6 deg, phi = 0: 129 of 130
+in docs/runs/real-cell), and ``--failures`` random points of ``ParameterGrid.paper()`` with
+random seeds (mostly failures). ``--nominal`` runs them on the fixed model (the weld, nothing
+drawn).
 The process is sampled by py-spy with ``--native`` (``pip install py-spy``; on PATH or
 ``--py-spy``), which sees into Drake's C++; each sample is filed by the first matching frame
 from the root (``classify``). Without py-spy, Python's cProfile gives the coarse shares only
@@ -33,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-#: The paper study's certified set (docs/runs/paper).
-CHOSEN = (-1.1764705882352944, 24.545454545454547, 0.0)
+#: The paper study's best set at the defaults (docs/runs/real-cell, grid index 1830).
+CHOSEN = (-0.5882352941176472, 28.636363636363637, 0.0)
 
 #: Samples of the process's start (imports, the diagram's build, once per worker): left out.
 BUILD = ("EpisodeRunner.__init__", "_find_and_load", "jobs (")
@@ -82,7 +85,7 @@ def shares(counts: Counter) -> dict[str, float]:
 
 
 def jobs(n_success: int, n_fail: int, seed: int) -> list[tuple[str, tuple, int]]:
-    """``(kind, params, seed)``: successes at the certified set, then random grid points."""
+    """``(kind, params, seed)``: successes at the best set, then random grid points."""
     from pih_drake.params import ParameterGrid
 
     grid = ParameterGrid.paper()
@@ -94,16 +97,21 @@ def jobs(n_success: int, n_fail: int, seed: int) -> list[tuple[str, tuple, int]]
     return out
 
 
-def run_episodes(todo: list, rows_json: Path | None) -> list[dict]:
+def run_episodes(todo: list, rows_json: Path | None, nominal: bool = False) -> list[dict]:
     """Run the episodes in this process, built once; their outcomes and CPU times (also
     written to ``rows_json`` when given, for the parent of a profiled child)."""
     import dataclasses
 
+    from pih_drake.cell.scenario import load_scenario
     from pih_drake.params import ActionParams
     from pih_drake.sim.runner import EpisodeRunner, load_sim_settings
+    from pih_drake.sim.settings import fixed_model
 
-    # the defaults, but no wall-time limit: a busy machine (or the sampler) must not cut one
-    runner = EpisodeRunner(settings=dataclasses.replace(load_sim_settings(), max_wall_s=3600))
+    scenario, settings = load_scenario(), load_sim_settings()
+    if nominal:
+        scenario, settings = fixed_model(scenario, settings)
+    # no wall-time limit: a busy machine (or the sampler) must not cut one
+    runner = EpisodeRunner(scenario, dataclasses.replace(settings, max_wall_s=3600))
     out = []
     for kind, p, s in todo:
         c0 = time.process_time()
@@ -119,7 +127,7 @@ def run_episodes(todo: list, rows_json: Path | None) -> list[dict]:
 def child(args) -> None:
     """The profiled process (``--child``): the episodes of one kind."""
     todo = [j for j in jobs(args.successes, args.failures, args.seed) if j[0] == args.kind]
-    run_episodes(todo, Path(args.marks))
+    run_episodes(todo, Path(args.marks), args.nominal)
 
 
 def read_raw(path: Path) -> Counter:
@@ -161,6 +169,7 @@ def with_py_spy(py_spy: str, args) -> dict[str, Counter]:
                 str(marks),
                 *("--successes", str(args.successes), "--failures", str(args.failures)),
                 *("--seed", str(args.seed)),
+                *(("--nominal",) if args.nominal else ()),
             ]
             subprocess.run(cmd, check=True, capture_output=True, env=dict(os.environ))
             out[kind] = (read_raw(raw), json.loads(marks.read_text()))
@@ -174,7 +183,7 @@ def with_cprofile(args) -> dict[str, tuple[Counter, list]]:
         todo = [j for j in jobs(args.successes, args.failures, args.seed) if j[0] == kind]
         prof = cProfile.Profile()
         prof.enable()
-        rows = run_episodes(todo, None)
+        rows = run_episodes(todo, None, args.nominal)
         prof.disable()
         st = pstats.Stats(prof)
         cum: Counter = Counter()
@@ -205,6 +214,9 @@ def main() -> None:
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--kind", help=argparse.SUPPRESS)
     ap.add_argument("--marks", help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--nominal", action="store_true", help="the fixed model (the weld, nothing drawn)"
+    )
     a = ap.parse_args()
     if a.child:
         return child(a)
@@ -216,7 +228,7 @@ def main() -> None:
         total += counts
         cpu = np.array([r["cpu_s"] for r in rows])
         mix = dict(Counter(r["reason"] for r in rows))
-        label = "successes at the certified set" if kind == "success" else "random grid points"
+        label = "episodes at the best set" if kind == "success" else "random grid points"
         print(
             f"{len(rows)} {label}: CPU per episode mean {cpu.mean():.3f} s, median "
             f"{np.median(cpu):.3f} s; outcomes {mix}"
