@@ -25,6 +25,21 @@ def test_a_study_states_what_differs_and_gets_every_range_of_the_sim_settings():
     assert load_study("paper").simulator.uncertainty.mode == "drawn"
 
 
+@pytest.mark.parametrize(
+    "name, grasp", [("paper_fixed_model", "weld"), ("paper_compliant_grasp", "scenario")]
+)
+def test_the_cost_studies_differ_from_the_paper_study_only_in_the_model(name, grasp):
+    # benchmarks/studies: the fixed model, and the compliant grasp with nothing drawn
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    mine = load_study(root / "benchmarks" / "studies" / f"{name}.yaml")
+    paper = load_study("paper")
+    assert (mine.simulator.grasp, mine.simulator.uncertainty.mode) == (grasp, "nominal")
+    assert (mine.learner, mine.learn, mine.resample) == (paper.learner, paper.learn, paper.resample)
+    assert mine.seed == paper.seed
+
+
 def test_the_fixed_model_is_one_line_each_and_a_run_before_the_fields_reads_as_it():
     from pih_drake.study.rundir import legacy_defaults
 
