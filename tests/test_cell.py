@@ -311,6 +311,47 @@ def test_compliant_grasp_holds_below_the_axial_slip_force_and_slides_above_it(co
     assert palm_gap_m(compliant.scenario) == pytest.approx(0.005)  # docs/cell.md's 5 mm
 
 
+def test_a_slid_pipe_stays_where_it_slid_once_the_load_is_gone(compliant):
+    # Coulomb friction in the pads: only the elastic part springs back (a clamped PD alone
+    # would push the pipe all the way back out to where it was gripped)
+    from pydrake.systems.framework import EventStatus
+
+    from pih_drake.cell.grasp import StickPoints, grasp_reach, set_grasp_compliance
+
+    g, cell = compliant.scenario.gripper.grasp, compliant
+    ctx = cell.create_context()
+    pc = cell.plant_context(ctx)
+    set_grasp_compliance(cell)
+    q = nominal_configuration(cell, pc, standoff_m=0.05)
+    set_arm_positions(cell, pc, q)
+    cell.diagram.get_input_port(0).FixValue(ctx, np.r_[q, np.zeros(6)])
+    reach = grasp_reach(cell)
+    assert reach == pytest.approx((0.0008, 0.015))  # 80 N / 1e5 N/m, 0.75 N m / 50 N m/rad
+    stick = StickPoints(cell, pc, (0.0, 0.0), reach)
+    sim = Simulator(cell.diagram, ctx)
+    sim.set_monitor(lambda c: (stick.update(pc), EventStatus.Succeeded())[1])
+    _push_pipe(cell, pc, [0.0, 0.0, -1.2 * g.axial_slip_N])
+    sim.AdvanceTo(0.02)
+    axial, _ = cell.grasp_dofs
+    assert axial.get_translation(pc) == pytest.approx(-palm_gap_m(cell.scenario), abs=1e-5)
+    _push_pipe(cell, pc, [0.0, 0.0, 0.0])
+    sim.AdvanceTo(0.2)
+    assert axial.get_translation(pc) == pytest.approx(
+        -palm_gap_m(cell.scenario) + reach[0], abs=1e-6
+    )
+    assert stick.s[0] == pytest.approx(axial.get_translation(pc), abs=1e-9) and stick.slips > 0
+
+
+@pytest.mark.parametrize(
+    "position, set_point, moved_to",
+    [(0.5, 0.0, 0.0), (-0.5, 0.0, 0.0), (3.0, 0.0, 2.0), (-3.0, 0.0, -2.0), (3.0, 2.5, 2.5)],
+)
+def test_the_stick_point_follows_only_past_the_elastic_range(position, set_point, moved_to):
+    from pih_drake.cell.grasp import stick_point
+
+    assert stick_point(position, set_point, 1.0) == moved_to
+
+
 def test_compliant_grasp_pivots_about_the_pad_normal_and_slips_at_the_slip_torque(compliant):
     g = compliant.scenario.gripper.grasp
     axial, pivot = compliant.grasp_dofs

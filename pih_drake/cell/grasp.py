@@ -156,6 +156,54 @@ def _grasp_inertias(cell) -> tuple[float, float]:
     return body.default_mass(), float(n @ M.CalcRotationalInertia().CopyToFullMatrix3() @ n)
 
 
+def stick_point(position: float, set_point: float, reach: float) -> float:
+    """Where the pads hold a grasp coordinate once it has moved to ``position``.
+
+    Within ``reach`` (the slip limit over the stiffness: the elastic range) of its set point
+    the pads deflect, and the set point stays. Beyond it the pipe has slid: the set point
+    follows to ``reach`` from the position, so the pads grip it where it slid to.
+    """
+    return min(max(set_point, position - reach), position + reach)
+
+
+class StickPoints:
+    """The compliant grasp's PD set points, moved by slip (Coulomb friction in the pads).
+
+    A PD clamped at the slip limit alone would spring a slid pipe back to where it was
+    gripped once the load drops. Friction keeps it where it slid. So ``update``, called after
+    every plant step, moves each set point the pipe has left behind beyond its elastic range
+    (:func:`stick_point`): a spring in series with a Coulomb slider, per grasp joint.
+    """
+
+    def __init__(self, cell, plant_context: Context, set_point, reach):
+        self.axial, self.pivot = cell.grasp_dofs
+        self.port = cell.plant.get_desired_state_input_port(cell.instances["pipe"])
+        self.port.FixValue(plant_context, np.array([*set_point, 0.0, 0.0]))
+        self.s = [float(v) for v in set_point]
+        self.reach = [float(v) for v in reach]
+        self.slips = 0  # steps at which a set point moved
+
+    def update(self, plant_context: Context) -> None:
+        """Move a set point the pipe has slid away from (after a plant step)."""
+        s, r = self.s, self.reach
+        a = self.axial.get_translation(plant_context)
+        b = self.pivot.get_angle(plant_context)
+        if abs(a - s[0]) <= r[0] and abs(b - s[1]) <= r[1]:
+            return
+        s[0], s[1] = stick_point(a, s[0], r[0]), stick_point(b, s[1], r[1])
+        self.port.FixValue(plant_context, np.array([s[0], s[1], 0.0, 0.0]))
+        self.slips += 1
+
+
+def grasp_reach(cell, stiffness_scale: float = 1.0, slip_scale: float = 1.0):
+    """The compliant grasp's elastic ranges: (axial m, pivot rad), slip limit over stiffness."""
+    g = cell.scenario.gripper.grasp
+    return (
+        g.axial_slip_N * slip_scale / (g.axial_stiffness_N_m * stiffness_scale),
+        g.pivot_slip_N_m * slip_scale / (g.pivot_stiffness_N_m_rad * stiffness_scale),
+    )
+
+
 def set_grasp_compliance(
     cell, stiffness_scale: float = 1.0, slip_scale: float = 1.0
 ) -> tuple[float, float]:

@@ -45,6 +45,7 @@ class EpisodeMonitor:
         self.t0 = plan.wall_start_s
         self.P, self.H = rig.frames["pipe_end"], rig.frames["hole"]
         self.G = rig.frames["grasp_nominal"]
+        self.stick = rig.stick
         self.slide = rig.cell.slide
         self.dt = dt = rig.time_step_s
         # The command at every plant step (the monitor runs once per step).
@@ -103,6 +104,8 @@ class EpisodeMonitor:
             return self._ok
         self.last_step = n
         pc = self.rig.plant_context
+        if self.stick is not None:
+            self.stick.update(pc)
         X_HP = self.P.CalcPose(pc, self.H).GetAsMatrix34().tolist()
         depth, lateral = -X_HP[2][3], math.hypot(X_HP[0][3], X_HP[1][3])
         self.depth, self.lateral = depth, lateral

@@ -49,6 +49,7 @@ class Rig:
             self.source.get_output_port(), plant.get_desired_state_input_port(self.cell.arm)
         )
         self.spring = None
+        self.stick = None  # the compliant grasp's stick points (apply_model, per episode)
         if drawn and u.spring_stiffness_scale is not None:
             self.spring = builder.AddSystem(_spring_correction(plant, self.cell.slide))
             builder.Connect(plant.get_state_output_port(), self.spring.get_input_port())
@@ -140,19 +141,16 @@ def apply_model(rig: Rig, draw: ModelDraw) -> None:
     from pih_drake.cell import grasp as G
 
     cell, pc = rig.cell, rig.plant_context
+    scales = (draw.grasp_stiffness_scale or 1.0, draw.grasp_slip_scale or 1.0)
+    pose = ((draw.grasp_axial_mm or 0.0) * 1e-3, math.radians(draw.grasp_tilt_deg or 0.0))
     if cell.scenario.gripper.grasp is not None:
-        G.set_grasp_compliance(
-            cell,
-            stiffness_scale=draw.grasp_stiffness_scale or 1.0,
-            slip_scale=draw.grasp_slip_scale or 1.0,
-        )
+        G.set_grasp_compliance(cell, stiffness_scale=scales[0], slip_scale=scales[1])
     if cell.grasp_dofs:
-        G.set_grasp_pose(
-            cell,
-            pc,
-            (draw.grasp_axial_mm or 0.0) * 1e-3,
-            math.radians(draw.grasp_tilt_deg or 0.0),
-        )
+        G.set_grasp_pose(cell, pc, *pose)
+    # the pads hold a slid pipe where it slid to (a compliant grasp only)
+    rig.stick = None
+    if cell.scenario.gripper.grasp is not None:
+        rig.stick = G.StickPoints(cell, pc, pose, G.grasp_reach(cell, *scales))
     if draw.mu is not None:
         rig.set_friction(draw.mu)
     if rig.spring is not None:
