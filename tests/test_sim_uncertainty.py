@@ -198,3 +198,22 @@ def test_the_compliant_grasp_inserts_the_welds_wedged_episode_and_records_its_sl
     assert r.success and r.peak_force_N < 100.0  # the pads gave instead of the arm
     slip = r.diagnostics["grasp_slip_pivot_deg"]
     assert 0.0 < abs(slip) < 20.0 and "grasp_slip_axial_mm" in r.diagnostics
+
+
+@pytest.mark.drake
+def test_a_pipe_pressed_on_the_entry_face_slides_in_the_pads_and_is_held_there(runner):
+    # the stick points follow the slide in an episode: the pipe jams at the palm, and the
+    # pads' set point stands within the elastic range of where the pipe slid to
+    from pih_drake.cell.grasp import grasp_reach, palm_gap_m
+    from pih_drake.cell.scenario import scenario_from_data
+    from pih_drake.params import ActionParams
+    from pih_drake.sim.runner import EpisodeRunner
+
+    compliant = EpisodeRunner(scenario_from_data({}), runner.settings)  # nominal: no draw
+    r = compliant.run(ActionParams(5.0, 0.0, 0.0), seed=3)  # straight onto the entry face
+    assert r.reason == "jammed"
+    stick, (axial, _) = compliant._rig.stick, compliant._rig.cell.grasp_dofs
+    x = axial.get_translation(compliant._rig.plant_context)
+    assert stick.slips > 0 and x == pytest.approx(-palm_gap_m(compliant.scenario), abs=1e-4)
+    assert stick.s[0] == pytest.approx(x + grasp_reach(compliant._rig.cell)[0], abs=1e-5)
+    assert r.diagnostics["grasp_slip_axial_mm"] == pytest.approx(-x * 1e3)

@@ -13,8 +13,9 @@ checks them:
   entry face, once only straight motion along the bore axis is left; or, in any movement,
   the whole end face (its shallowest rim point) is ``early_success_depth_m`` past the entry
   face and the chamfer, inside the bore, while the arm keeps up with its command and the
-  contact force is under ``early_force_share`` of the force limit (the early rule); or (the calm rule, ``DeepRule``, off by default) from movement 2 on, the centre deep
-  in the bore, rotated towards the bore axis, with little contact force for some steps.
+  contact force is under ``early_force_share`` of the force limit (the early rule); or, from
+  movement 2 on, the centre deep in the bore, rotated towards the bore axis, with little
+  contact force for some steps (the calm rule, ``DeepRule``; null depth: off).
 * ``jammed``: the TCP lags its command by more than ``jam_lag_m`` for ``jam_timeout_s``.
 
 At the end of the path (plus ``settle_s``) an episode without a certain outcome is

@@ -216,7 +216,8 @@ class EpisodeRunner:
         """The result's diagnostics: the draw, the stop that fired (TCP stop on), the slip.
 
         With a compliant grasp, ``grasp_slip_axial_mm`` / ``grasp_slip_pivot_deg`` are how
-        far the pipe ended from its set point in the pads (+ axial: pushed into the gripper).
+        far the pipe ended from where it was gripped (the drawn grasp pose): its slide in the
+        pads plus the pads' elastic deflection (+ axial: pushed into the gripper).
         """
         d = {}
         if not draw.is_nominal:
