@@ -141,16 +141,15 @@ def apply_model(rig: Rig, draw: ModelDraw) -> None:
     from pih_drake.cell import grasp as G
 
     cell, pc = rig.cell, rig.plant_context
+    compliant = cell.scenario.gripper.grasp is not None
     scales = (draw.grasp_stiffness_scale or 1.0, draw.grasp_slip_scale or 1.0)
     pose = ((draw.grasp_axial_mm or 0.0) * 1e-3, math.radians(draw.grasp_tilt_deg or 0.0))
-    if cell.scenario.gripper.grasp is not None:
+    if compliant:
         G.set_grasp_compliance(cell, stiffness_scale=scales[0], slip_scale=scales[1])
     if cell.grasp_dofs:
         G.set_grasp_pose(cell, pc, *pose)
-    # the pads hold a slid pipe where it slid to (a compliant grasp only)
-    rig.stick = None
-    if cell.scenario.gripper.grasp is not None:
-        rig.stick = G.StickPoints(cell, pc, pose, G.grasp_reach(cell, *scales))
+    # the pads hold a slid pipe where it slid to (set after the pose: it starts there)
+    rig.stick = G.StickPoints(cell, pc, pose, G.grasp_reach(cell, *scales)) if compliant else None
     if draw.mu is not None:
         rig.set_friction(draw.mu)
     if rig.spring is not None:
