@@ -21,13 +21,17 @@ from pih_drake.params import ActionParams
 from pih_drake.study.rundir import RunDir
 
 
-def slid_share(diag: dict, axial_N: float, axial_k: float, pivot_Nm: float, pivot_k: float):
-    """The larger of the final axial and pivot slip over their elastic ranges."""
-    ss, ks = diag["draw.grasp_slip_scale"], diag["draw.grasp_stiffness_scale"]
-    axial_mm = axial_N * ss / (axial_k * ks) * 1e3
-    pivot_deg = math.degrees(pivot_Nm * ss / (pivot_k * ks))
+def slid_share(diag: dict, grasp) -> float:
+    """The larger of the final axial and pivot slip over their elastic ranges (``grasp_reach``
+    of ``grasp`` at the episode's drawn scales)."""
+    from pih_drake.cell.grasp import grasp_reach
+
+    axial_m, pivot_rad = grasp_reach(
+        grasp, diag["draw.grasp_stiffness_scale"], diag["draw.grasp_slip_scale"]
+    )
     return max(
-        abs(diag["grasp_slip_axial_mm"]) / axial_mm, abs(diag["grasp_slip_pivot_deg"]) / pivot_deg
+        abs(diag["grasp_slip_axial_mm"]) / (axial_m * 1e3),
+        abs(diag["grasp_slip_pivot_deg"]) / math.degrees(pivot_rad),
     )
 
 
@@ -40,7 +44,6 @@ def main() -> None:
 
     runner = EpisodeRunner()
     g = runner.scenario.gripper.grasp
-    k = (g.axial_slip_N, g.axial_stiffness_N_m, g.pivot_slip_N_m, g.pivot_stiffness_N_m_rad)
     rows = []
     for path in a.runs:
         run, _ = RunDir.open(path)
@@ -50,7 +53,7 @@ def main() -> None:
                 for r in run.log(stage).read()
                 if r["success"] and "grasp_slip_axial_mm" in r["diag"]
             ]
-    rows.sort(key=lambda r: slid_share(r["diag"], *k), reverse=True)
+    rows.sort(key=lambda r: slid_share(r["diag"], g), reverse=True)
     changed = 0
     for r in rows[: a.n]:
         res = runner.run(
@@ -58,7 +61,7 @@ def main() -> None:
         )
         changed += (res.success, res.reason) != (r["success"], r["reason"])
         print(
-            f"index {r['index']} seed {r['seed']}: slid {slid_share(r['diag'], *k):.2f}x the"
+            f"index {r['index']} seed {r['seed']}: slid {slid_share(r['diag'], g):.2f}x the"
             f" elastic range, logged {r['reason']}, now {res.reason} ({res.decided_by})"
         )
     print(f"{changed} of {min(a.n, len(rows))} changed outcome ({len(rows)} logged successes)")

@@ -325,7 +325,7 @@ def test_a_slid_pipe_stays_where_it_slid_once_the_load_is_gone(compliant):
     q = nominal_configuration(cell, pc, standoff_m=0.05)
     set_arm_positions(cell, pc, q)
     cell.diagram.get_input_port(0).FixValue(ctx, np.r_[q, np.zeros(6)])
-    reach = grasp_reach(cell)
+    reach = grasp_reach(g)
     assert reach == pytest.approx((0.0008, 0.015))  # 80 N / 1e5 N/m, 0.75 N m / 50 N m/rad
     stick = StickPoints(cell, pc, (0.0, 0.0), reach)
     sim = Simulator(cell.diagram, ctx)

@@ -215,5 +215,7 @@ def test_a_pipe_pressed_on_the_entry_face_slides_in_the_pads_and_is_held_there(r
     stick, (axial, _) = compliant._rig.stick, compliant._rig.cell.grasp_dofs
     x = axial.get_translation(compliant._rig.plant_context)
     assert stick.slips > 0 and x == pytest.approx(-palm_gap_m(compliant.scenario), abs=1e-4)
-    assert stick.s[0] == pytest.approx(x + grasp_reach(compliant._rig.cell)[0], abs=1e-5)
+    assert stick.s[0] == pytest.approx(
+        x + grasp_reach(compliant.scenario.gripper.grasp)[0], abs=1e-5
+    )
     assert r.diagnostics["grasp_slip_axial_mm"] == pytest.approx(-x * 1e3)

@@ -195,13 +195,18 @@ class StickPoints:
         self.slips += 1
 
 
-def grasp_reach(cell, stiffness_scale: float = 1.0, slip_scale: float = 1.0):
-    """The compliant grasp's elastic ranges: (axial m, pivot rad), slip limit over stiffness."""
-    g = cell.scenario.gripper.grasp
-    return (
-        g.axial_slip_N * slip_scale / (g.axial_stiffness_N_m * stiffness_scale),
-        g.pivot_slip_N_m * slip_scale / (g.pivot_stiffness_N_m_rad * stiffness_scale),
-    )
+def scaled_grasp(g, stiffness_scale: float = 1.0, slip_scale: float = 1.0):
+    """``(stiffnesses, slip limits)`` of the axial and pivot joints of grasp config ``g``
+    (N/m and N m/rad; N and N m), scaled as an episode draws them."""
+    stiff = (g.axial_stiffness_N_m * stiffness_scale, g.pivot_stiffness_N_m_rad * stiffness_scale)
+    return stiff, (g.axial_slip_N * slip_scale, g.pivot_slip_N_m * slip_scale)
+
+
+def grasp_reach(g, stiffness_scale: float = 1.0, slip_scale: float = 1.0):
+    """The elastic ranges of grasp config ``g``: (axial m, pivot rad), slip limit over
+    stiffness."""
+    stiff, limits = scaled_grasp(g, stiffness_scale, slip_scale)
+    return tuple(limit / k for limit, k in zip(limits, stiff))
 
 
 def set_grasp_compliance(
@@ -220,8 +225,7 @@ def set_grasp_compliance(
         raise ValueError("gripper.grasp is null (a weld): there is no grasp compliance to set")
     plant = cell.plant
     mass, inertia = _grasp_inertias(cell)
-    limits = (g.axial_slip_N * slip_scale, g.pivot_slip_N_m * slip_scale)
-    stiff = (g.axial_stiffness_N_m * stiffness_scale, g.pivot_stiffness_N_m_rad * stiffness_scale)
+    stiff, limits = scaled_grasp(g, stiffness_scale, slip_scale)
     for j, k, m, limit in zip(cell.grasp_dofs, stiff, (mass, inertia), limits):
         act = plant.GetJointActuatorByName(f"{j.name()}_pads")
         act.set_controller_gains(grasp_pd_gains(k, g.damping_ratio, m))

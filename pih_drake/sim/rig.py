@@ -149,7 +149,11 @@ def apply_model(rig: Rig, draw: ModelDraw) -> None:
     if cell.grasp_dofs:
         G.set_grasp_pose(cell, pc, *pose)
     # the pads hold a slid pipe where it slid to (set after the pose: it starts there)
-    rig.stick = G.StickPoints(cell, pc, pose, G.grasp_reach(cell, *scales)) if compliant else None
+    rig.stick = (
+        G.StickPoints(cell, pc, pose, G.grasp_reach(cell.scenario.gripper.grasp, *scales))
+        if compliant
+        else None
+    )
     if draw.mu is not None:
         rig.set_friction(draw.mu)
     if rig.spring is not None:
